@@ -1,0 +1,1 @@
+"""Skeleton, body models and keypoint maps."""

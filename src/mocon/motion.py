@@ -1,0 +1,156 @@
+"""The ``Motion`` record: what every stage reads and writes.
+
+A motion is per-frame axis-angle rotations of the 24 SMPL joints (joint 0 the global orientation in
+the Z-up world), root translation, one body-shape vector, a frame rate and the id of the body model
+the shape belongs to. It is stored as an AMASS-style npz (``poses`` (T, 72), ``trans``, ``betas``,
+``mocap_framerate``, ``gender``) plus ``body_model`` and, optionally, ``contacts``.
+"""
+
+from __future__ import annotations
+
+import os
+import zipfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from mocon.body.skeleton import NUM_JOINTS
+from mocon.errors import MoconError
+from mocon.fileio import atomic_path
+
+GENDERS = ("neutral", "male", "female")
+
+
+@dataclass
+class Motion:
+    poses: np.ndarray  # (T, 24, 3) axis-angle
+    trans: np.ndarray  # (T, 3) metres, Z up
+    shape: np.ndarray  # (B,) body-model shape coefficients
+    fps: float
+    body_model: str = "free"
+    gender: str = "neutral"
+    contacts: np.ndarray | None = None  # (T, 2) bool: left foot, right foot on the ground
+    source: str = field(default="<memory>", compare=False)  # file or clip it came from, for messages
+
+    def __post_init__(self) -> None:
+        self.poses = np.asarray(self.poses, dtype=np.float64)
+        self.trans = np.asarray(self.trans, dtype=np.float64)
+        self.shape = np.asarray(self.shape, dtype=np.float64).reshape(-1)
+        if self.contacts is not None:
+            self.contacts = np.asarray(self.contacts, dtype=bool)
+        self.validate()
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.poses.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Seconds from the first to the last frame."""
+        return (self.num_frames - 1) / self.fps if self.num_frames else 0.0
+
+    def validate(self) -> None:
+        """Raise :class:`MoconError` naming the field and, for bad values, the first bad frame."""
+        src = self.source
+        if self.poses.ndim != 3 or self.poses.shape[1:] != (NUM_JOINTS, 3):
+            raise MoconError(f"{src}: field 'poses' must be (T, {NUM_JOINTS}, 3), got {self.poses.shape}")
+        t = self.num_frames
+        if t < 1:
+            raise MoconError(f"{src}: field 'poses' has no frames")
+        if self.trans.shape != (t, 3):
+            raise MoconError(f"{src}: field 'trans' must be ({t}, 3) to match poses, got {self.trans.shape}")
+        for name, arr in (("poses", self.poses), ("trans", self.trans)):
+            bad = ~np.isfinite(arr.reshape(t, -1)).all(axis=1)
+            if bad.any():
+                raise MoconError(f"{src}: field '{name}' is not finite at frame {int(np.argmax(bad))}")
+        if not np.isfinite(self.shape).all():
+            raise MoconError(f"{src}: field 'betas' is not finite")
+        if not (np.isfinite(self.fps) and self.fps > 0):
+            raise MoconError(f"{src}: field 'mocap_framerate' must be a positive number, got {self.fps}")
+        if self.gender not in GENDERS:
+            raise MoconError(f"{src}: field 'gender' must be one of {GENDERS}, got {self.gender!r}")
+        if self.contacts is not None and self.contacts.shape != (t, 2):
+            raise MoconError(f"{src}: field 'contacts' must be ({t}, 2), got {self.contacts.shape}")
+
+    def slice(self, start: int, stop: int | None = None) -> Motion:
+        c = None if self.contacts is None else self.contacts[start:stop]
+        return replace(self, poses=self.poses[start:stop], trans=self.trans[start:stop], contacts=c)
+
+    def resample(self, fps: float) -> Motion:
+        """The same motion at another frame rate over the same time span.
+
+        Rotations are interpolated by spherical linear interpolation (slerp) per joint, translation
+        linearly, contacts by nearest frame.
+        """
+        if fps <= 0:
+            raise MoconError(f"target fps must be positive, got {fps}")
+        t_src = np.arange(self.num_frames) / self.fps
+        n_out = int(np.floor(self.duration * fps + 1e-9)) + 1
+        t_out = np.arange(n_out) / fps
+        if self.num_frames == 1:
+            return replace(self, fps=float(fps))
+        poses = np.empty((n_out, NUM_JOINTS, 3))
+        for j in range(NUM_JOINTS):
+            slerp = Slerp(t_src, Rotation.from_rotvec(self.poses[:, j]))
+            poses[:, j] = slerp(t_out).as_rotvec()
+        trans = np.stack([np.interp(t_out, t_src, self.trans[:, k]) for k in range(3)], axis=1)
+        contacts = None
+        if self.contacts is not None:
+            nearest = np.clip(np.rint(t_out * self.fps).astype(int), 0, self.num_frames - 1)
+            contacts = self.contacts[nearest]
+        return replace(self, poses=poses, trans=trans, fps=float(fps), contacts=contacts)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write an AMASS-style npz (atomically: a failed write leaves no file)."""
+        arrays: dict[str, np.ndarray] = {
+            "poses": self.poses.reshape(self.num_frames, -1),
+            "trans": self.trans,
+            "betas": self.shape,
+            "mocap_framerate": np.array(self.fps),
+            "gender": np.array(self.gender),
+            "body_model": np.array(self.body_model),
+        }
+        if self.contacts is not None:
+            arrays["contacts"] = self.contacts
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Motion:
+        """Read our npz or an AMASS npz (``poses`` (T, 72) or (T, 156) SMPL-H; extra joints dropped)."""
+        p = Path(path)
+        if not p.is_file():
+            raise MoconError(f"{p}: no such file")
+        try:
+            with np.load(p, allow_pickle=False) as npz:
+                data = {k: npz[k] for k in npz.files}
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise MoconError(f"{p}: not a readable npz file ({exc})") from None
+        for key in ("poses", "trans"):
+            if key not in data:
+                raise MoconError(f"{p}: missing field '{key}'")
+        poses = np.asarray(data["poses"], dtype=np.float64)
+        if poses.ndim != 2 or poses.shape[1] % 3 or poses.shape[1] < 3 * NUM_JOINTS:
+            raise MoconError(f"{p}: field 'poses' must be (T, 72) or wider axis-angles, got {poses.shape}")
+        if poses.shape[1] > 3 * NUM_JOINTS:
+            # SMPL-H / SMPL-X layouts: the first 22 body joints are SMPL's; SMPL's hand joints 22, 23
+            # have no counterpart, so they are set to the identity.
+            body = poses[:, : 22 * 3]
+            poses = np.concatenate([body, np.zeros((poses.shape[0], 6))], axis=1)
+        fps_key = "mocap_framerate" if "mocap_framerate" in data else "mocap_frame_rate"
+        if fps_key not in data:
+            raise MoconError(f"{p}: missing field 'mocap_framerate'")
+        gender = str(data.get("gender", np.array("neutral")))
+        gender = gender.removeprefix("b'").removesuffix("'")
+        return cls(
+            poses=poses.reshape(poses.shape[0], NUM_JOINTS, 3),
+            trans=data["trans"],
+            shape=data.get("betas", np.zeros(10)),
+            fps=float(data[fps_key]),
+            body_model=str(data.get("body_model", np.array("smpl"))),
+            gender=gender,
+            contacts=data.get("contacts"),
+            source=str(p),
+        )

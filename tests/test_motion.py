@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mocon.errors import MoconError
+from mocon.motion import Motion
+
+
+def _motion(t: int = 12, fps: float = 30.0) -> Motion:
+    rng = np.random.default_rng(0)
+    return Motion(
+        poses=rng.normal(scale=0.3, size=(t, 24, 3)),
+        trans=rng.normal(size=(t, 3)),
+        shape=rng.normal(size=10),
+        fps=fps,
+        contacts=rng.random((t, 2)) > 0.5,
+    )
+
+
+def test_npz_round_trip_uses_amass_keys(tmp_path):
+    m = _motion()
+    path = tmp_path / "m.npz"
+    m.save(path)
+    with np.load(path) as raw:
+        assert raw["poses"].shape == (12, 72)
+        assert float(raw["mocap_framerate"]) == 30.0
+        assert set(raw.files) >= {"poses", "trans", "betas", "mocap_framerate", "gender"}
+    back = Motion.load(path)
+    np.testing.assert_array_equal(back.poses, m.poses)
+    np.testing.assert_array_equal(back.contacts, m.contacts)
+    assert back.fps == 30.0 and back.body_model == "free"
+
+
+def test_smplh_layout_keeps_body_joints(tmp_path):
+    poses = np.random.default_rng(1).normal(size=(5, 156))
+    np.savez(tmp_path / "a.npz", poses=poses, trans=np.zeros((5, 3)), betas=np.zeros(16),
+             mocap_framerate=np.array(120.0), gender=np.array("female"))
+    m = Motion.load(tmp_path / "a.npz")
+    np.testing.assert_array_equal(m.poses[:, :22].reshape(5, -1), poses[:, :66])
+    assert (m.poses[:, 22:] == 0).all() and m.gender == "female"
+
+
+def test_resample_slerps_rotations_and_keeps_span():
+    rot_a = np.zeros(3)
+    rot_b = np.array([0.0, 0.0, np.pi / 2])
+    poses = np.zeros((2, 24, 3))
+    poses[1, 5] = rot_b
+    m = Motion(poses, np.array([[0, 0, 0], [1.0, 0, 0]]), np.zeros(10), fps=1.0)
+    up = m.resample(4.0)
+    assert up.num_frames == 5 and up.duration == pytest.approx(m.duration)
+    # halfway between identity and 90 deg about z is 45 deg about z
+    half = Rotation.from_rotvec(up.poses[2, 5])
+    assert half.magnitude() == pytest.approx(np.pi / 4)
+    np.testing.assert_allclose(up.trans[2], [0.5, 0, 0])
+    np.testing.assert_allclose(up.poses[:, 0], np.tile(rot_a, (5, 1)))
+
+
+def test_nan_pose_names_field_and_frame():
+    m = _motion()
+    poses = m.poses.copy()
+    poses[7, 3, 1] = np.nan
+    with pytest.raises(MoconError, match=r"'poses'.*frame 7"):
+        Motion(poses, m.trans, m.shape, m.fps)
+
+
+def test_truncated_npz_is_a_clear_error(tmp_path):
+    path = tmp_path / "m.npz"
+    _motion().save(path)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(path.read_bytes()[:200])
+    with pytest.raises(MoconError, match="bad.npz"):
+        Motion.load(bad)
+
+
+def test_failed_save_leaves_no_file(tmp_path, monkeypatch):
+    m = _motion()
+
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez", boom)
+    with pytest.raises(OSError):
+        m.save(tmp_path / "out.npz")
+    assert list(tmp_path.iterdir()) == []
