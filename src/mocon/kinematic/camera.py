@@ -155,7 +155,7 @@ class Camera:
         up: np.ndarray = (0.0, 0.0, 1.0),
         fov_deg: float = DEFAULT_DIAGONAL_FOV_DEG,
     ) -> Camera:
-        """A virtual camera at ``eye`` looking at ``target``, the world ``up`` (Z) pointing up in the image."""
+        """A virtual camera at ``eye`` looking at ``target``, world ``up`` (Z) pointing up in the image."""
         eye = np.asarray(eye, dtype=np.float64)
         fwd = np.asarray(target, dtype=np.float64) - eye
         if np.linalg.norm(fwd) < 1e-9:
