@@ -1,0 +1,47 @@
+# Sampling-based motion control (Neural MoCon, "Motion capture with neural motion control" and
+# supplement "Sampling details", "CMA-ES", "Success rate"). Loaded by mocon.control.
+
+# Search: N candidates per frame in all (spread evenly over the K saved start states: N/K each),
+# the K best end states are saved as start states of the next frame (Liu et al. 2010's beam).
+num_samples: 1000        # N
+num_saved: 20            # K
+sampling_hz: 30          # reference resampled to this rate; one target pose per frame
+max_resampling: 100      # redraws of candidates whose rollout is invalid (exploded), per round
+
+# Weights of L_sam = L_tra + L_dyn + L_ban + L_reproj (paper: all 1; per-term weights make the units
+# comparable: rad^2, m^2, (rad/s)^2, (m/s)^2, px^2). Each term is a sum over joints of squared norms.
+weights:
+  tra_pose: 1.0          # ||q - q~||^2, geodesic angle per joint (root orientation + 17 movable), rad^2
+  tra_joints: 10.0       # ||j - j~||^2 over the 24 joints, m^2
+  dyn_pose: 0.01         # ||qdot - qdot~||^2, joint angular velocities, (rad/s)^2
+  dyn_joints: 0.1        # ||jdot - jdot~||^2, joint linear velocities, (m/s)^2
+  ban_ee: 10.0           # sum_m ||d^m - d~^m||^2, planar end-effector-to-CoM vectors, m^2
+  ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
+  reproj: 0.0001         # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera)
+
+# Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
+# skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").
+samplers:
+  uniform:                # Liu et al. 2010: uniform in a box; the box is the bounds scaled by `scale`
+    scale: 0.1
+  gaussian:               # fixed isotropic-per-joint Gaussian, sigma = scale * half bound width, clipped
+    scale: 0.05
+  cmaes:                  # Liu et al. 2015 / paper: (mu_w, lambda)-CMA-ES per frame and start state
+    popsize: 6
+    generations: 30
+    sigma0: 0.1           # initial step size, as a fraction of each coordinate's bound width
+    warm_start: true      # start the next frame's mean at the previous frame's best correction
+
+# Failure handling (supplement, "Success rate"): a frame fails when the best candidate falls or drifts;
+# the search restarts `restart_back` frames earlier with fresh samples, at most `max_restarts` times per
+# trial; `trials` independent runs (seeds seed, seed+1, ...) give the success rate.
+fall:
+  root_height_ratio: 0.6 # fallen when the root (pelvis) height is below this fraction of the reference's
+  head_height_ratio: 0.6 # ... or the head height below this fraction of the reference head height
+  max_joint_error: 0.35  # m, or the mean joint position error to the reference is above this
+drift:
+  max_root_distance: 0.5 # m, horizontal distance of the root to the reference root
+restart_back: 5          # frames
+max_restarts: 10         # per trial
+trials: 1
+checkpoint_every: 5      # frames between beam checkpoints of `mocon track`

@@ -1,0 +1,260 @@
+"""Samplers of target-pose corrections: the one interface the tracker draws candidates through.
+
+A correction ``dq`` (51-D: axis-angle offsets of the 17 movable joints, ``skeleton.MOVABLE_SMPL`` order)
+is added to the reference joint pose, ``q_bar_t = q~_t + dq_t`` (paper, "Sampling-based motion control"),
+and the sum is the PD target simulated for one sampling frame.
+
+Per frame the tracker runs ``sampler.rounds`` rounds; in each it calls
+
+    dq = sampler.propose(states, reference, n, rng)     # (K, m, 51) for the K saved start states
+    ... simulate, score with L_sam ...
+    sampler.observe(dq, losses)                         # (K, m) losses, inf where the rollout blew up
+
+and candidates whose rollout is invalid are redrawn (``sampler.redraw``) at most ``max_resampling``
+times per round. Every candidate of every round competes for the K saved states of the next frame.
+
+* :class:`UniformSampler` (Liu et al. 2010): one round, ``n`` uniform draws per start state in the
+  supplement's bounds (Table "bounds", ``config/character.yaml``) scaled by ``scale``.
+* :class:`GaussianSampler`: one round, a fixed zero-mean Gaussian, per-coordinate sigma proportional to
+  the bound width, clipped to the bounds.
+* :class:`CMAESSampler` (Liu et al. 2015; the paper's pseudo ground truth, supplement "CMA-ES"):
+  one ``(mu_w, lambda)``-CMA-ES (pycma) per start state, adapted within the frame: ``generations``
+  rounds of ``popsize`` candidates per start state, all K instances simulated in one batch per round
+  (so a frame costs ``K * popsize * generations`` rollouts, 3600 with the paper's K=20, 6, 30; ``n`` is
+  ignored). Coordinates with a zero-width bound (knee z, neck y/z) are not searched. Invalid rollouts are
+  redrawn from the current distribution (pycma's rejection sampling) at most ``max_resampling`` times
+  and otherwise told a penalty above the worst valid loss. With ``warm_start`` the next frame's mean
+  starts at the correction that produced the start state.
+* The neural distribution prior (``mocon.prior``) implements the same interface and is handed in.
+"""
+
+from __future__ import annotations
+
+import warnings
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mocon import config
+from mocon.body.skeleton import MOVABLE_JOINTS, NUM_ACTUATED_DOF
+from mocon.errors import MoconError
+
+
+@dataclass
+class ReferenceFrame:
+    """What a sampler may look at for the frame being tracked.
+
+    index: frame index in the 30 Hz reference. pose: (51,) reference joint pose (axis-angle, movable
+    joints). state: (114,) reference character state at this frame. previous: (K, 51) or None, the
+    corrections that produced the K start states (None on the first frame or after a restart).
+    """
+
+    index: int
+    pose: np.ndarray
+    state: np.ndarray
+    previous: np.ndarray | None = None
+
+
+def correction_bounds(table: dict[str, Any] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(lower (51,), upper (51,)) correction bounds in MOVABLE_JOINTS order from ``character.yaml``.
+
+    Each joint's row is ``[-x, +x, -y, +y, -z, +z]`` (radians, supplement Table "bounds").
+    """
+    table = config.load("character")["bounds"] if table is None else table
+    lo, hi = np.zeros(NUM_ACTUATED_DOF), np.zeros(NUM_ACTUATED_DOF)
+    for i, joint in enumerate(MOVABLE_JOINTS):
+        if joint.name not in table:
+            raise MoconError(f"character config: 'bounds' is missing joint '{joint.name}'")
+        row = np.asarray(table[joint.name], dtype=np.float64)
+        if row.shape != (6,) or not np.isfinite(row).all() or (row[0::2] > row[1::2]).any():
+            raise MoconError(
+                f"character config: bounds of '{joint.name}' must be 6 numbers lo<=hi, got {row}"
+            )
+        lo[3 * i : 3 * i + 3], hi[3 * i : 3 * i + 3] = row[0::2], row[1::2]
+    return lo, hi
+
+
+class Sampler(ABC):
+    """Proposes corrections for K start states; adaptive samplers also learn from the losses."""
+
+    name: str = "sampler"
+    rounds: int = 1  # propose/observe rounds per frame
+
+    @abstractmethod
+    def propose(
+        self, states: np.ndarray, reference: ReferenceFrame, n: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        """Corrections (K, m, 51) for the start states ``states`` (K, 114); ``n`` is the per-state count."""
+
+    def observe(self, corrections: np.ndarray, losses: np.ndarray) -> None:  # noqa: B027
+        """Losses (K, m) of the last proposal (inf: invalid rollout). Non-adaptive samplers ignore it."""
+
+    def redraw(self, state_index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Fresh corrections (len(state_index), 51) from the current distribution of those start states."""
+        fresh = self.propose(np.zeros((len(state_index), 114)), self._last_reference, 1, rng)
+        return fresh.reshape(len(state_index), NUM_ACTUATED_DOF)
+
+    def reset(self) -> None:  # noqa: B027
+        """Forget any adaptation (start of a trial or a restart)."""
+
+    _last_reference: ReferenceFrame
+
+
+class _BoxSampler(Sampler):
+    def __init__(self, scale: float, bounds: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        if not (np.isfinite(scale) and scale > 0):
+            raise MoconError(f"{self.name} sampler: 'scale' must be a positive number, got {scale}")
+        self.lower, self.upper = correction_bounds() if bounds is None else bounds
+        self.scale = float(scale)
+
+    def _remember(self, reference: ReferenceFrame) -> None:
+        self._last_reference = reference
+
+
+class UniformSampler(_BoxSampler):
+    """Liu et al. 2010: ``dq ~ U(scale * lower, scale * upper)`` per coordinate, ``n`` per start state."""
+
+    name = "uniform"
+
+    def propose(self, states, reference, n, rng):
+        self._remember(reference)
+        k = states.shape[0]
+        u = rng.random((k, n, NUM_ACTUATED_DOF))
+        return self.scale * (self.lower + u * (self.upper - self.lower))
+
+
+class GaussianSampler(_BoxSampler):
+    """A fixed Gaussian ``dq ~ N(0, diag(sigma^2))``, ``sigma = scale * (upper - lower) / 2``, clipped."""
+
+    name = "gaussian"
+
+    def propose(self, states, reference, n, rng):
+        self._remember(reference)
+        k = states.shape[0]
+        sigma = self.scale * 0.5 * (self.upper - self.lower)
+        return np.clip(rng.normal(size=(k, n, NUM_ACTUATED_DOF)) * sigma, self.lower, self.upper)
+
+
+class CMAESSampler(Sampler):
+    """Per-frame ``(mu_w, lambda)``-CMA-ES (pycma), one instance per start state, batched rounds."""
+
+    name = "cmaes"
+
+    def __init__(
+        self,
+        popsize: int = 6,
+        generations: int = 30,
+        sigma0: float = 0.1,
+        warm_start: bool = True,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        if popsize < 2 or generations < 1:
+            raise MoconError(
+                f"cmaes sampler: need popsize >= 2 and generations >= 1, got {popsize}, {generations}"
+            )
+        if not (np.isfinite(sigma0) and sigma0 > 0):
+            raise MoconError(f"cmaes sampler: 'sigma0' must be positive, got {sigma0}")
+        self.popsize, self.rounds = int(popsize), int(generations)
+        self.sigma0, self.warm_start = float(sigma0), bool(warm_start)
+        self.lower, self.upper = correction_bounds() if bounds is None else bounds
+        self.free = self.upper > self.lower  # coordinates CMA-ES searches
+        self._es: list[Any] = []
+        self._round = 0
+        self._frame: int | None = None
+        self._asked: list[list[np.ndarray]] = []
+
+    def reset(self) -> None:
+        self._es, self._round, self._frame = [], 0, None
+
+    def _embed(self, x: np.ndarray) -> np.ndarray:
+        full = np.zeros(x.shape[:-1] + (NUM_ACTUATED_DOF,))
+        full[..., self.free] = x
+        return full
+
+    def _start(self, k: int, reference: ReferenceFrame, rng: np.random.Generator) -> None:
+        with warnings.catch_warnings():  # pycma warns that matplotlib is missing
+            warnings.simplefilter("ignore")
+            import cma  # pycma, imported lazily
+
+        lo, hi = self.lower[self.free], self.upper[self.free]
+        width = hi - lo
+        self._es = []
+        for i in range(k):
+            x0 = np.zeros(lo.size)
+            if self.warm_start and reference.previous is not None:
+                prev = np.asarray(reference.previous[i], dtype=np.float64)[self.free]
+                x0 = np.clip(prev, lo + 1e-3 * width, hi - 1e-3 * width)
+            opts = {
+                "popsize": self.popsize,
+                "bounds": [lo, hi],
+                "CMA_stds": width,
+                "verbose": -9,
+                "seed": int(rng.integers(1, 2**31 - 1)),
+                "maxiter": self.rounds + 1,
+                "tolfun": 0,
+                "tolx": 0,
+                "tolfunhist": 0,
+                "tolstagnation": 10**6,
+                "tolflatfitness": 10**6,
+                "verb_log": 0,
+            }
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self._es.append(cma.CMAEvolutionStrategy(x0, self.sigma0, opts))
+        self._round = 0
+
+    def propose(self, states, reference, n, rng):
+        k = states.shape[0]
+        if self._frame != reference.index or self._round >= self.rounds or len(self._es) != k:
+            self._start(k, reference, rng)
+            self._frame = reference.index
+        self._asked = [list(es.ask()) for es in self._es]
+        x = np.asarray(self._asked)  # (K, popsize, free)
+        self._round += 1
+        return self._embed(x)
+
+    def redraw(self, state_index, rng):
+        out = []
+        for i in state_index:
+            x = self._es[int(i)].ask(1)[0]
+            out.append(x)
+        return self._embed(np.asarray(out).reshape(len(state_index), -1))
+
+    def observe(self, corrections, losses):
+        losses = np.asarray(losses, dtype=np.float64)
+        for i, es in enumerate(self._es):
+            f = losses[i].copy()
+            ok = np.isfinite(f)
+            worst = f[ok].max() if ok.any() else 0.0
+            f[~ok] = worst + 1.0 + abs(worst)  # penalty for rollouts that stayed invalid
+            xs = [np.asarray(c)[self.free] for c in corrections[i]]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                es.tell(xs, f.tolist())
+
+    def best(self) -> np.ndarray:
+        """(K, 51) best correction found so far per start state."""
+        return self._embed(np.asarray([es.result.xbest for es in self._es]))
+
+
+SAMPLERS = ("uniform", "gaussian", "cmaes")
+
+
+def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
+    """A sampler by name with its settings from ``config/control.yaml`` (``samplers.<name>``)."""
+    cfg = dict(config.load("control")["samplers"].get(name, {}))
+    cfg.update(overrides or {})
+    if name == "uniform":
+        return UniformSampler(scale=float(cfg["scale"]))
+    if name == "gaussian":
+        return GaussianSampler(scale=float(cfg["scale"]))
+    if name == "cmaes":
+        return CMAESSampler(
+            popsize=int(cfg["popsize"]),
+            generations=int(cfg["generations"]),
+            sigma0=float(cfg["sigma0"]),
+            warm_start=bool(cfg.get("warm_start", True)),
+        )
+    raise MoconError(f"unknown sampler {name!r}; choose one of {', '.join(SAMPLERS)}")

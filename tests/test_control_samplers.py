@@ -1,0 +1,103 @@
+import numpy as np
+import pytest
+
+from mocon.control.samplers import (
+    CMAESSampler,
+    GaussianSampler,
+    ReferenceFrame,
+    UniformSampler,
+    correction_bounds,
+    make_sampler,
+)
+from mocon.errors import MoconError
+
+
+def _ref(index: int = 0) -> ReferenceFrame:
+    return ReferenceFrame(index=index, pose=np.zeros(51), state=np.zeros(114))
+
+
+def test_bounds_follow_the_supplement_table():
+    lo, hi = correction_bounds()
+    assert lo.shape == hi.shape == (51,)
+    assert (lo <= 0).all() and (hi >= 0).all()
+    # left hip is the first movable joint: [-2, 2, -0.57, 0.57, -0.27, 0.27]
+    np.testing.assert_allclose(lo[:3], [-2.0, -0.57, -0.27])
+    np.testing.assert_allclose(hi[:3], [2.0, 0.57, 0.27])
+    with pytest.raises(MoconError, match="left_hip"):
+        correction_bounds({})
+
+
+@pytest.mark.parametrize("cls", [UniformSampler, GaussianSampler])
+def test_box_samplers_stay_within_bounds(cls):
+    lo, hi = correction_bounds()
+    s = cls(scale=1.0 if cls is UniformSampler else 2.0)
+    x = s.propose(np.zeros((3, 114)), _ref(), 400, np.random.default_rng(0))
+    assert x.shape == (3, 400, 51)
+    assert (x >= lo - 1e-12).all() and (x <= hi + 1e-12).all()
+    free = hi > lo
+    # uniform fills the box: extremes close to the bounds on free coordinates
+    if cls is UniformSampler:
+        assert np.all(x.min(axis=(0, 1))[free] < lo[free] * 0.95)
+    r = s.redraw(np.array([0, 2]), np.random.default_rng(1))
+    assert r.shape == (2, 51) and (r >= lo - 1e-12).all() and (r <= hi + 1e-12).all()
+
+
+def test_uniform_scale_shrinks_the_box():
+    lo, hi = correction_bounds()
+    x = UniformSampler(scale=0.1).propose(np.zeros((1, 114)), _ref(), 200, np.random.default_rng(0))
+    assert (x >= 0.1 * lo - 1e-12).all() and (x <= 0.1 * hi + 1e-12).all()
+
+
+def _run_cmaes(s, target, k, rng, invalid=True):
+    lo, hi = s.lower, s.upper
+    means = []
+    for _ in range(s.rounds):
+        x = s.propose(np.zeros((k, 114)), _ref(0), 0, rng)
+        assert x.shape == (k, s.popsize, 51)
+        assert (x >= lo - 1e-9).all() and (x <= hi + 1e-9).all()
+        assert (x[..., hi == lo] == 0).all()  # zero-width coordinates are not searched
+        f = np.sum((x - target) ** 2, axis=-1)
+        if invalid and len(means) == 3:
+            f[0, 0] = np.inf  # an invalid rollout is tolerated
+        s.observe(x, f)
+        means.append(np.nanmean(np.where(np.isfinite(f), f, np.nan)))
+    return np.asarray(means)
+
+
+def test_cmaes_converges_on_a_low_dimensional_objective():
+    lo, hi = np.zeros(51), np.zeros(51)
+    lo[:6], hi[:6] = -1.0, 1.0  # 6 free coordinates
+    target = np.zeros(51)
+    target[:6] = [0.5, -0.3, 0.2, 0.7, -0.6, 0.1]
+    s = CMAESSampler(popsize=6, generations=30, sigma0=0.2, bounds=(lo, hi))
+    means = _run_cmaes(s, target, 2, np.random.default_rng(0))
+    assert means[-3:].mean() < 0.1 * means[0]
+    np.testing.assert_allclose(s.best()[:, :6], np.tile(target[:6], (2, 1)), atol=0.25)
+
+
+def test_cmaes_improves_the_paper_objective_dimension():
+    lo, hi = correction_bounds()
+    rng = np.random.default_rng(0)
+    target = np.where(hi > lo, 0.05 * (hi - lo) * rng.uniform(-1, 1, 51), 0.0)
+    s = CMAESSampler(popsize=6, generations=30, sigma0=0.05)
+    means = _run_cmaes(s, target, 2, rng)
+    # 180 evaluations in 47-D: CMA-ES mostly narrows the distribution around good samples
+    assert means[-5:].mean() < means[:5].mean()
+    assert all(es.sigma < 0.05 for es in s._es)
+    assert s.best().shape == (2, 51)
+    # a new frame starts fresh instances, warm-started at the previous corrections
+    prev = s.best()
+    ref = ReferenceFrame(index=1, pose=np.zeros(51), state=np.zeros(114), previous=prev)
+    s.propose(np.zeros((2, 114)), ref, 0, rng)
+    for i, es in enumerate(s._es):
+        np.testing.assert_allclose(s._embed(np.asarray(es.x0)), prev[i], atol=0.01)
+
+
+def test_make_sampler_reads_config_and_rejects_unknown():
+    assert make_sampler("cmaes").rounds == 30
+    assert make_sampler("cmaes").popsize == 6
+    assert make_sampler("uniform").rounds == 1
+    with pytest.raises(MoconError, match="unknown sampler"):
+        make_sampler("bogus")
+    with pytest.raises(MoconError, match="scale"):
+        UniformSampler(scale=-1.0)
