@@ -1,0 +1,45 @@
+# Kinematic fit of a reference motion to 2D keypoints (Neural MoCon, section "Reference motion
+# estimation", eqs. 1-4; supplement Table "The loss weights of kinematic optimization in each stage").
+# The four stages differ only in their weights; each runs `iterations` L-BFGS iterations on all
+# variables (per-frame body pose, global rotation and translation; one shape for the sequence).
+# The paper's "latent prior" acts here on the body-joint axis-angles (no motion VAE): see pose_prior.
+stages:
+  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30}
+  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30}
+  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40}
+
+optimizer:
+  history_size: 20        # L-BFGS memory
+  chunk: 5                # iterations per optimizer.step (progress-bar granularity)
+  dtype: float64
+
+data:
+  # Residuals in pixels, robustified as in SMPLify: rho(r) = s^2 r^2 / (s^2 + r^2), s = gmof_sigma_px
+  # (~r^2 for small residuals, bounded for outliers). Keypoints below min_confidence count as missing.
+  gmof_sigma_px: 100.0
+  min_confidence: 0.05
+
+prior:
+  # pose_prior weight multiplies sum_t ||theta_t||^2 over the 23 body joints (radians).
+  # smooth weight multiplies sum_t ||second difference||^2 of the body axis-angles, the global
+  # rotation vector and the translation times trans_scale (1/m: 10 puts 0.1 m on a par with 1 rad).
+  trans_scale: 10.0
+
+interaction:
+  # Geman-McClure rho(d) = d^2 / (d^2 + sigma^2) on the scene SDF at the sole points (metres).
+  sigma: 0.05
+  sdf_resolution: 256     # grid points per axis (paper: 256^3)
+  sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
+  # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.
+  ankle_sole_offset: [0.0, -0.07, -0.02]
+  foot_sole_offset: [0.0, -0.03, 0.03]
+
+init:
+  # Standing pose (arms lowered by arm_down rad), upright, placed at the depth f * L / l_px where L is
+  # the body's rest torso length and l_px the observed one; yaw from the best of yaw_candidates on the
+  # torso and face keypoints, then rigid_iterations of a rigid (rotation + translation) fit.
+  arm_down: 1.2
+  yaw_candidates: 8
+  depth_median_window: 9
+  rigid_iterations: 20

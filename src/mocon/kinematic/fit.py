@@ -1,0 +1,488 @@
+"""Reference motion from 2D keypoints: the 4-stage kinematic fit (paper eqs. 1-4).
+
+Variables, for ``T`` frames: body pose ``theta_t`` (23 axis-angles, SMPL joints 1..23), global
+rotation ``R_t`` (rotation vector), translation ``tau_t`` and one shape ``beta`` for the sequence.
+The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's table) is
+
+    L = w_data  sum_t sum_k c_tk rho_s(||Pi(K_tk) - p_tk||)                            (eq. 2)
+      + w_shape ||beta||^2 + w_pose sum_t ||theta_t||^2                                (eq. 3)
+      + w_smooth sum_t (||D2 theta_t||^2 + ||D2 R_t||_F^2 + ||a D2 tau_t||^2)             (eq. 3)
+      + w_scene sum_t sum_f rho_GM(SDF(x_tf))                                          (eq. 4)
+
+with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, ``p_tk`` and ``c_tk``
+the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
+(``s = gmof_sigma_px``; ~``r^2`` for small residuals), ``D2 x_t = x_{t+1} - 2 x_t + x_{t-1}``, the
+rotation's second difference taken on its matrix (no wrap-around), ``a = trans_scale`` and
+``rho_GM`` Geman-McClure on the signed distance of the sole points ``x_tf`` (:func:`foot_points`).
+The paper's "latent prior" ``||z_t||^2`` of a motion VAE is replaced by ``||theta_t||^2`` on the
+axis-angles (no learned prior yet). Each stage runs L-BFGS (strong Wolfe line search) on all variables;
+the interaction term is on in stage 4 only.
+
+Initialisation (:func:`initialise`): the standing pose (arms lowered by ``arm_down``), upright
+(canonical +Y along world +Z), the pelvis on the camera ray through the observed hip midpoint at the
+depth ``f L / l`` (``f`` the focal length, ``L`` the body's rest torso length, ``l`` the observed
+shoulder-to-hip length in pixels, median-filtered over time), the heading chosen per frame among
+``yaw_candidates`` by the reprojection error of the torso and face keypoints (a Viterbi pass keeps it
+from flipping between frames), then a short rigid fit of rotation and translation on those keypoints.
+Frames without confident torso keypoints take the depth and pelvis of their nearest neighbours.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+import roma
+import torch
+import trimesh
+from scipy.ndimage import median_filter
+from tqdm.auto import tqdm
+
+from mocon import config as mconfig
+from mocon.body.model import BodyModel, BodyOutput
+from mocon.body.skeleton import NUM_JOINTS, NUM_KEYPOINTS
+from mocon.errors import MoconError
+from mocon.kinematic.camera import Camera
+from mocon.kinematic.sdf import SceneSDF, geman_mcclure
+from mocon.motion import Motion
+
+# Keypoints used by the initialisation (COCO-17): face (0-4), shoulders (5, 6), hips (11, 12).
+INIT_KEYPOINTS: tuple[int, ...] = (0, 1, 2, 3, 4, 5, 6, 11, 12)
+L_SHOULDER, R_SHOULDER, L_HIP, R_HIP = 5, 6, 11, 12
+# Sole points: under the ankle (heel side) and the foot (toe side) joints, left and right.
+SOLE_JOINTS: tuple[int, ...] = (7, 8, 10, 11)
+ARM_JOINTS = (16, 17)  # left, right shoulder
+
+
+@dataclass
+class Stage:
+    name: str
+    data: float
+    pose_prior: float
+    shape_prior: float
+    smooth: float
+    interaction: float
+    iterations: int
+
+
+@dataclass
+class FitConfig:
+    """All tuning of the fit; :meth:`default` reads ``config/fit.yaml``."""
+
+    stages: list[Stage]
+    history_size: int = 20
+    chunk: int = 5
+    dtype: str = "float64"
+    gmof_sigma_px: float = 100.0
+    min_confidence: float = 0.05
+    trans_scale: float = 10.0
+    sigma: float = 0.05
+    sdf_resolution: int = 256
+    sdf_margin: float = 0.6
+    ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
+    foot_sole_offset: Sequence[float] = (0.0, -0.03, 0.03)
+    arm_down: float = 1.2
+    yaw_candidates: int = 8
+    depth_median_window: int = 9
+    rigid_iterations: int = 20
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> FitConfig:
+        flat: dict[str, Any] = {}
+        for section in ("optimizer", "data", "prior", "interaction", "init"):
+            flat.update(data.get(section) or {})
+        names = {f.name for f in fields(cls)}
+        unknown = set(flat) - names
+        if unknown:
+            raise MoconError(f"fit config: unknown option(s) {sorted(unknown)}")
+        try:
+            stages = [Stage(**s) for s in data["stages"]]
+        except (KeyError, TypeError) as exc:
+            raise MoconError(f"fit config: bad 'stages' ({exc})") from None
+        return cls(stages=stages, **flat)
+
+    @classmethod
+    def default(cls, iterations_scale: float = 1.0, **overrides: Any) -> FitConfig:
+        """The shipped configuration; ``iterations_scale`` shortens or lengthens every stage."""
+        cfg = cls.from_dict(mconfig.load("fit"))
+        for s in cfg.stages:
+            s.iterations = max(1, int(round(s.iterations * iterations_scale)))
+        for k, v in overrides.items():
+            if not hasattr(cfg, k):
+                raise MoconError(f"fit config: unknown option {k!r}")
+            setattr(cfg, k, v)
+        return cfg
+
+    @property
+    def torch_dtype(self) -> torch.dtype:
+        return torch.float64 if self.dtype == "float64" else torch.float32
+
+
+@dataclass
+class FitResult:
+    motion: Motion  # the fitted reference motion
+    init: Motion  # the initialisation the fit started from
+    history: list[dict[str, float]]  # per stage: the loss terms at its end
+    sdf: SceneSDF | None = None
+
+
+# ------------------------------------------------------------------------------------------ checks
+def check_keypoints(keypoints: Any, num_frames: int | None = None, source: str = "keypoints") -> np.ndarray:
+    """(T, 17, 3) float array of x, y, confidence from an array or a keypoint track; MoconError if bad."""
+    arr = getattr(keypoints, "keypoints", keypoints)
+    arr = np.asarray(arr, dtype=np.float64)
+    if arr.ndim != 3 or arr.shape[1:] != (NUM_KEYPOINTS, 3):
+        raise MoconError(
+            f"{source}: keypoints must be (T, {NUM_KEYPOINTS}, 3) x, y, confidence, got {arr.shape}"
+        )
+    if arr.shape[0] == 0:
+        raise MoconError(f"{source}: no frames")
+    if num_frames is not None and arr.shape[0] != num_frames:
+        raise MoconError(f"{source}: keypoints for {arr.shape[0]} frames, expected {num_frames}")
+    bad = ~np.isfinite(arr).reshape(arr.shape[0], -1).all(axis=1)
+    if bad.any():
+        raise MoconError(f"{source}: keypoints are not finite at frame {int(np.argmax(bad))}")
+    conf = arr[..., 2]
+    if (conf < 0).any():
+        raise MoconError(f"{source}: negative confidence at frame {int(np.argmax((conf < 0).any(axis=1)))}")
+    if not (conf > 0).any():
+        raise MoconError(f"{source}: all keypoint confidences are zero: nothing to fit")
+    return arr
+
+
+# ---------------------------------------------------------------------------------------- geometry
+def _upright_rotation(yaw: np.ndarray) -> np.ndarray:
+    """(N,) heading angles -> (N, 3, 3) root rotations: canonical +Y -> world +Z, +Z (facing) -> heading."""
+    f = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=-1)
+    up = np.broadcast_to(np.array([0.0, 0.0, 1.0]), f.shape)
+    left = np.cross(up, f)
+    return np.stack([left, up, f], axis=-1)  # columns: images of canonical X, Y, Z
+
+
+def _standing_pose(num_frames: int, arm_down: float) -> np.ndarray:
+    poses = np.zeros((num_frames, NUM_JOINTS, 3))
+    poses[:, ARM_JOINTS[0], 2] = -arm_down  # left arm (+X) rotated down about +Z
+    poses[:, ARM_JOINTS[1], 2] = arm_down
+    return poses
+
+
+def foot_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitConfig) -> torch.Tensor:
+    """(T, 4, 3) sole points: left/right ankle (heel side), left/right foot (toe side).
+
+    Each is its joint plus a fixed offset in that joint's frame: the bottom centre of the joint's link
+    box when the body model gives link boxes (``center - (0, half_y, 0)``), else the configured
+    ``ankle_sole_offset`` / ``foot_sole_offset`` (canonical axes: +Y up, +Z forward).
+    """
+    dtype = out.joints.dtype
+    try:
+        boxes = body.link_boxes(shape.detach())
+        off = torch.as_tensor(boxes.center, dtype=dtype)[list(SOLE_JOINTS)].clone()
+        off[:, 1] -= torch.as_tensor(boxes.half_extents, dtype=dtype)[list(SOLE_JOINTS), 1]
+    except NotImplementedError:
+        a = torch.as_tensor(cfg.ankle_sole_offset, dtype=dtype)
+        f = torch.as_tensor(cfg.foot_sole_offset, dtype=dtype)
+        off = torch.stack([a, a, f, f])
+    idx = list(SOLE_JOINTS)
+    rot = out.rotations[:, idx]  # (T, 4, 3, 3)
+    return out.joints[:, idx] + (rot @ off.unsqueeze(-1)).squeeze(-1)
+
+
+def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
+    s2 = sigma * sigma
+    return s2 * r2 / (s2 + r2)
+
+
+def _fill_nearest(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Replace invalid rows by the value of the nearest valid frame."""
+    idx = np.flatnonzero(valid)
+    t = np.arange(len(values))
+    nearest = idx[np.clip(np.searchsorted(idx, t), 0, len(idx) - 1)]
+    prev = idx[np.clip(np.searchsorted(idx, t) - 1, 0, len(idx) - 1)]
+    choose = np.where(np.abs(prev - t) <= np.abs(nearest - t), prev, nearest)
+    return values[choose]
+
+
+# ------------------------------------------------------------------------------------ initialisation
+def initialise(
+    kp: np.ndarray, camera: Camera, body: BodyModel, cfg: FitConfig
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Standing, upright initial motion (see module docstring): poses (T,24,3), trans (T,3), shape."""
+    T = kp.shape[0]
+    dtype = cfg.torch_dtype
+    shape = body.zero_shape().to(dtype)
+    conf = np.where(kp[..., 2] >= cfg.min_confidence, kp[..., 2], 0.0)
+    # Rest torso length of the body (COCO shoulder midpoint to hip midpoint, standing pose).
+    stand = _standing_pose(1, cfg.arm_down)
+    with torch.no_grad():
+        rest = body(torch.as_tensor(stand, dtype=dtype), torch.zeros(1, 3, dtype=dtype), shape)
+    rk = rest.keypoints[0].numpy()
+    torso3d = 0.5 * (np.linalg.norm(rk[L_SHOULDER] - rk[L_HIP]) + np.linalg.norm(rk[R_SHOULDER] - rk[R_HIP]))
+    pelvis_rest = rest.joints[0, 0].numpy()
+    hip_mid_rest = 0.5 * (rk[L_HIP] + rk[R_HIP])
+
+    ok_l = (conf[:, L_SHOULDER] > 0) & (conf[:, L_HIP] > 0)
+    ok_r = (conf[:, R_SHOULDER] > 0) & (conf[:, R_HIP] > 0)
+    len_l = np.linalg.norm(kp[:, L_SHOULDER, :2] - kp[:, L_HIP, :2], axis=-1)
+    len_r = np.linalg.norm(kp[:, R_SHOULDER, :2] - kp[:, R_HIP, :2], axis=-1)
+    torso_px = np.where(ok_l & ok_r, np.maximum(len_l, len_r), np.where(ok_l, len_l, len_r))
+    valid = (ok_l | ok_r) & (torso_px > 1.0)
+    if not valid.any():
+        raise MoconError("keypoints: no frame has a confident shoulder and hip on the same side")
+    depth = np.where(valid, camera.focal * torso3d / np.maximum(torso_px, 1e-6), 0.0)
+    depth = _fill_nearest(depth, valid)
+    w = min(cfg.depth_median_window, T if T % 2 else T - 1)
+    if w > 1:
+        depth = median_filter(depth, size=w, mode="nearest")
+
+    # Hip midpoint pixel (either hip if only one is seen), back-projected at that depth.
+    hip_ok = (conf[:, L_HIP] > 0) | (conf[:, R_HIP] > 0)
+    wl, wr = (conf[:, L_HIP] > 0).astype(float), (conf[:, R_HIP] > 0).astype(float)
+    denom = np.maximum(wl + wr, 1e-9)[:, None]
+    hip_px = (wl[:, None] * kp[:, L_HIP, :2] + wr[:, None] * kp[:, R_HIP, :2]) / denom
+    if not hip_ok.any():
+        raise MoconError("keypoints: no frame has a confident hip")
+    hip_px = _fill_nearest(hip_px, hip_ok)
+    hip_world = camera.back_project(hip_px, depth)
+    trans = hip_world - hip_mid_rest  # standing upright: the hip midpoint sits at pelvis + (hip_mid - pelvis)
+    del pelvis_rest
+
+    # Heading: the best of K candidates per frame, smoothed by a Viterbi pass.
+    K = max(1, cfg.yaw_candidates)
+    yaws = 2 * math.pi * np.arange(K) / K
+    rots = _upright_rotation(yaws)  # (K, 3, 3)
+    cand_root = np.repeat(roma.rotmat_to_rotvec(torch.as_tensor(rots)).numpy()[:, None], T, axis=1)
+    poses = np.repeat(_standing_pose(T, cfg.arm_down)[None], K, axis=0)  # (K, T, 24, 3)
+    poses[:, :, 0] = cand_root
+    sel = list(INIT_KEYPOINTS)
+    with torch.no_grad():
+        out = body(
+            torch.as_tensor(poses.reshape(K * T, NUM_JOINTS, 3), dtype=dtype),
+            torch.as_tensor(np.tile(trans, (K, 1)), dtype=dtype),
+            shape,
+        )
+        # Rotations about the root move the hips: re-centre each candidate's hip midpoint on the ray.
+        kpts = out.keypoints.numpy().reshape(K, T, NUM_KEYPOINTS, 3)
+    shift = hip_world[None] - 0.5 * (kpts[:, :, L_HIP] + kpts[:, :, R_HIP])
+    kpts = kpts + shift[:, :, None]
+    pix = camera.project(kpts[:, :, sel])
+    err = (conf[None, :, sel] * np.linalg.norm(pix - kp[None, :, sel, :2], axis=-1) ** 2).sum(-1)  # (K, T)
+    choice = _viterbi(err, yaws)
+    root = cand_root[choice, np.arange(T)]
+    trans = trans + shift[choice, np.arange(T)]
+
+    poses0 = _standing_pose(T, cfg.arm_down)
+    poses0[:, 0] = root
+    if cfg.rigid_iterations > 0:
+        poses0[:, 0], trans = _rigid_fit(kp, conf, camera, body, poses0, trans, shape, cfg)
+    return poses0, trans, shape.numpy()
+
+
+def _viterbi(err: np.ndarray, yaws: np.ndarray) -> np.ndarray:
+    """Per-frame candidate index minimising sum err + a penalty on heading changes between frames."""
+    K, T = err.shape
+    d = np.abs(yaws[:, None] - yaws[None, :])
+    d = np.minimum(d, 2 * math.pi - d)
+    scale = float(np.median(err.min(axis=0))) + 1.0
+    trans_cost = scale * (d / (math.pi / 4)) ** 2
+    cost = err[:, 0].copy()
+    back = np.zeros((T, K), dtype=int)
+    for t in range(1, T):
+        total = cost[:, None] + trans_cost  # from i to j
+        back[t] = np.argmin(total, axis=0)
+        cost = total[back[t], np.arange(K)] + err[:, t]
+    path = np.empty(T, dtype=int)
+    path[-1] = int(np.argmin(cost))
+    for t in range(T - 1, 0, -1):
+        path[t - 1] = back[t, path[t]]
+    return path
+
+
+def _rigid_fit(
+    kp: np.ndarray,
+    conf: np.ndarray,
+    camera: Camera,
+    body: BodyModel,
+    poses: np.ndarray,
+    trans: np.ndarray,
+    shape: torch.Tensor,
+    cfg: FitConfig,
+) -> tuple[np.ndarray, np.ndarray]:
+    dtype = cfg.torch_dtype
+    sel = list(INIT_KEYPOINTS)
+    fixed = torch.as_tensor(poses[:, 1:], dtype=dtype)
+    root = torch.as_tensor(poses[:, 0], dtype=dtype).clone().requires_grad_(True)
+    tr = torch.as_tensor(trans, dtype=dtype).clone().requires_grad_(True)
+    target = torch.as_tensor(kp[:, sel, :2], dtype=dtype)
+    c = torch.as_tensor(conf[:, sel], dtype=dtype)
+    opt = torch.optim.LBFGS([root, tr], lr=1.0, max_iter=cfg.rigid_iterations, line_search_fn="strong_wolfe")
+
+    def closure() -> torch.Tensor:
+        opt.zero_grad()
+        out = body(torch.cat([root[:, None], fixed], dim=1), tr, shape)
+        r2 = ((camera.project_torch(out.keypoints[:, sel]) - target) ** 2).sum(-1)
+        loss = (c * _gmof(r2, cfg.gmof_sigma_px)).sum()
+        loss.backward()
+        return loss
+
+    opt.step(closure)
+    return root.detach().numpy(), tr.detach().numpy()
+
+
+# -------------------------------------------------------------------------------------------- fit
+def scene_sdf_for(scene: trimesh.Trimesh | SceneSDF, feet: np.ndarray, cfg: FitConfig) -> SceneSDF:
+    """The scene's SDF on a grid over the feet's bounding box grown by ``sdf_margin``."""
+    if isinstance(scene, SceneSDF):
+        return scene
+    pts = feet.reshape(-1, 3)
+    bounds = np.stack([pts.min(0) - cfg.sdf_margin, pts.max(0) + cfg.sdf_margin])
+    return SceneSDF.from_mesh(scene, bounds=bounds, resolution=cfg.sdf_resolution)
+
+
+class _Problem:
+    """The variables and the loss of eq. 1 for one sequence."""
+
+    def __init__(self, kp, conf, camera, body, poses0, trans0, shape0, cfg: FitConfig) -> None:
+        dt = cfg.torch_dtype
+        self.cfg, self.camera, self.body = cfg, camera, body
+        self.target = torch.as_tensor(kp[..., :2], dtype=dt)
+        self.conf = torch.as_tensor(conf, dtype=dt)
+        self.root = torch.as_tensor(poses0[:, 0], dtype=dt).clone().requires_grad_(True)
+        self.theta = torch.as_tensor(poses0[:, 1:], dtype=dt).clone().requires_grad_(True)
+        self.trans = torch.as_tensor(trans0, dtype=dt).clone().requires_grad_(True)
+        self.shape = torch.as_tensor(shape0, dtype=dt).clone().requires_grad_(True)
+        self.sdf: SceneSDF | None = None
+
+    @property
+    def params(self) -> list[torch.Tensor]:
+        return [self.root, self.theta, self.trans, self.shape]
+
+    def forward(self) -> BodyOutput:
+        return self.body(torch.cat([self.root[:, None], self.theta], dim=1), self.trans, self.shape)
+
+    def terms(self, stage: Stage) -> dict[str, torch.Tensor]:
+        cfg = self.cfg
+        out = self.forward()
+        r2 = ((self.camera.project_torch(out.keypoints) - self.target) ** 2).sum(-1)
+        terms = {
+            "data": (self.conf * _gmof(r2, cfg.gmof_sigma_px)).sum(),
+            "pose_prior": (self.theta**2).sum(),
+            "shape_prior": (self.shape**2).sum(),
+        }
+        smooth = torch.zeros((), dtype=r2.dtype)
+        if self.theta.shape[0] >= 3:
+            d2 = lambda x: x[2:] - 2 * x[1:-1] + x[:-2]  # noqa: E731
+            rm = roma.rotvec_to_rotmat(self.root)
+            smooth = (
+                (d2(self.theta) ** 2).sum()
+                + (d2(rm) ** 2).sum()
+                + ((cfg.trans_scale * d2(self.trans)) ** 2).sum()
+            )
+        terms["smooth"] = smooth
+        if stage.interaction > 0 and self.sdf is not None:
+            feet = foot_points(self.body, out, self.shape, cfg)
+            terms["interaction"] = geman_mcclure(self.sdf.sample(feet), cfg.sigma).sum()
+        return terms
+
+    def loss(self, stage: Stage) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        terms = self.terms(stage)
+        weights = {
+            "data": stage.data,
+            "pose_prior": stage.pose_prior,
+            "shape_prior": stage.shape_prior,
+            "smooth": stage.smooth,
+            "interaction": stage.interaction,
+        }
+        total = sum(weights[k] * v for k, v in terms.items())
+        return total, terms  # type: ignore[return-value]
+
+    def motion(self, fps: float, body_model: str, source: str) -> Motion:
+        poses = torch.cat([self.root[:, None], self.theta], dim=1).detach().numpy()
+        return Motion(
+            poses=poses,
+            trans=self.trans.detach().numpy(),
+            shape=self.shape.detach().numpy(),
+            fps=fps,
+            body_model=body_model,
+            source=source,
+        )
+
+
+def fit(
+    keypoints: Any,
+    camera: Camera,
+    body: BodyModel,
+    fps: float | None = None,
+    scene: trimesh.Trimesh | SceneSDF | None = None,
+    config: FitConfig | None = None,
+    num_frames: int | None = None,
+    progress: bool = True,
+    interaction: bool = True,
+) -> FitResult:
+    """Fit a reference motion to COCO-17 keypoints (T, 17, 3) seen by ``camera``.
+
+    ``keypoints``: an array or a keypoint track (anything with a ``keypoints`` array and maybe ``fps``).
+    ``scene``: a mesh or SDF for the stage-4 interaction term (``None`` or ``interaction=False``: off).
+    ``num_frames``: the number of frames the input claims; a mismatch is a :class:`MoconError`.
+    """
+    cfg = config or FitConfig.default()
+    kp = check_keypoints(keypoints, num_frames)
+    if fps is None:
+        fps = float(getattr(keypoints, "fps", 30.0) or 30.0)
+    if not (np.isfinite(fps) and fps > 0):
+        raise MoconError(f"fps must be positive, got {fps}")
+    conf = np.where(kp[..., 2] >= cfg.min_confidence, kp[..., 2], 0.0)
+    source = str(getattr(keypoints, "source", "keypoints"))
+    model_id = getattr(body, "model_id", "free")
+
+    poses0, trans0, shape0 = initialise(kp, camera, body, cfg)
+    init = Motion(poses=poses0, trans=trans0, shape=shape0, fps=fps, body_model=model_id, source=source)
+    prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg)
+    history: list[dict[str, float]] = []
+    total_iters = sum(s.iterations for s in cfg.stages)
+    bar = tqdm(total=total_iters, desc="fit", unit="it", disable=not progress, leave=False)
+    try:
+        for stage in cfg.stages:
+            use_scene = interaction and scene is not None and stage.interaction > 0
+            if use_scene and prob.sdf is None:
+                with torch.no_grad():
+                    feet = foot_points(body, prob.forward(), prob.shape, cfg).numpy()
+                bar.set_postfix_str("building scene SDF")
+                prob.sdf = scene_sdf_for(scene, feet, cfg)
+            if not use_scene and stage.interaction > 0:
+                stage = Stage(**{**stage.__dict__, "interaction": 0.0})
+            opt = torch.optim.LBFGS(
+                prob.params,
+                lr=1.0,
+                max_iter=cfg.chunk,
+                history_size=cfg.history_size,
+                line_search_fn="strong_wolfe",
+                tolerance_grad=1e-9,
+                tolerance_change=1e-12,
+            )
+
+            def closure(stage: Stage = stage, opt: torch.optim.Optimizer = opt) -> torch.Tensor:
+                opt.zero_grad()
+                total, _ = prob.loss(stage)
+                total.backward()
+                return total
+
+            done = 0
+            while done < stage.iterations:
+                n = min(cfg.chunk, stage.iterations - done)
+                opt.param_groups[0]["max_iter"] = n
+                value = opt.step(closure)
+                done += n
+                bar.update(n)
+                bar.set_postfix_str(f"{stage.name} loss={float(value.detach()):.4g}")
+                if not torch.isfinite(value.detach()):
+                    raise MoconError(f"fit diverged in {stage.name} (loss {float(value)})")
+            with torch.no_grad():
+                total, terms = prob.loss(stage)
+            history.append({"total": float(total), **{k: float(v) for k, v in terms.items()}})
+    finally:
+        bar.close()
+    return FitResult(motion=prob.motion(fps, model_id, source), init=init, history=history, sdf=prob.sdf)
