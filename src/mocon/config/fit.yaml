@@ -28,7 +28,10 @@ prior:
 
 interaction:
   # Geman-McClure rho(d) = d^2 / (d^2 + sigma^2) on the scene SDF at the sole points (metres).
-  sigma: 0.05
+  sigma: 0.02
+  # True: per foot and frame only the lower of its heel and toe sole points enters the term (the
+  # foot's contact point), so a heel lifted at toe-off or a toe at heel strike is not pulled down.
+  lowest_point_per_foot: true
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
   # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.

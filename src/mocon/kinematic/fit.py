@@ -80,6 +80,7 @@ class FitConfig:
     min_confidence: float = 0.05
     trans_scale: float = 10.0
     sigma: float = 0.05
+    lowest_point_per_foot: bool = True
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
@@ -383,8 +384,10 @@ class _Problem:
             )
         terms["smooth"] = smooth
         if stage.interaction > 0 and self.sdf is not None:
-            feet = foot_points(self.body, out, self.shape, cfg)
-            terms["interaction"] = geman_mcclure(self.sdf.sample(feet), cfg.sigma).sum()
+            d = self.sdf.sample(foot_points(self.body, out, self.shape, cfg))  # (T, 4)
+            if cfg.lowest_point_per_foot:  # each foot's contact: the lower of its heel and toe points
+                d = torch.minimum(d[:, :2], d[:, 2:])
+            terms["interaction"] = geman_mcclure(d, cfg.sigma).sum()
         return terms
 
     def loss(self, stage: Stage) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
