@@ -59,3 +59,30 @@ bounds:
   right_clavicle: [-1.57, 1.57, -1.57, 1.57, -1.57, 1.57]
   right_shoulder: [-1.57, 1.57, -1.57, 1.57, -1.57, 1.57]
   right_elbow:    [-1.57, 1.57, -1.57, 1.57, -1.57, 1.57]
+
+# --- Not in the paper: how the character is realised in MuJoCo (see mocon.character.builder). ---
+mujoco:
+  # Rigid-body frames: SMPL's canonical rest frame (+Y up, facing +Z, left +X) is carried into the
+  # Z-up world by a rotation of +90 deg about X (up -> +Z, facing -> -Y, left -> +X), as in AMASS.
+  integrator: implicitfast  # actuator damping (kv = Kd) integrated implicitly
+  jacobian: sparse
+  solver: Newton
+  iterations: 10            # the paper's PyBullet solver iterations
+  ls_iterations: 10
+  # Joint armature (kg m^2, added rotor inertia on every ball-joint DOF). The paper's links all have
+  # the same 0.001 kg m^2 inertia, so a light twist DOF (forearm, neck) driven by Kp 300 / Kd 30 at
+  # 240 Hz is beyond the explicit stability limit (kp dt^2 / I > 4); 0.01 keeps every DOF stable.
+  # bench/armature.py and tests/test_character.py show the divergence without it.
+  armature: 0.01
+  # Contacts. Restitution 0 = critically damped soft contact (dampratio 1, no bounce); time constant
+  # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.
+  solref: [0.02, 1.0]
+  solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
+  condim: 6                 # sliding + torsional + rolling friction
+  torsional_friction: 0.0   # PyBullet's default spinning friction
+  # Feet: a foot is in contact when its touch sensor (a box 1 cm larger than the foot) reads force.
+  touch_margin: 0.01
+  touch_threshold: 1.0e-6   # newtons
+  # Candidates whose state leaves these bounds (or turns NaN) during a frame are flagged invalid.
+  max_root_speed: 20.0      # m/s
+  max_joint_speed: 200.0    # rad/s (root angular velocity and every joint's)

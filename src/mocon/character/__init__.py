@@ -1,0 +1,21 @@
+"""The physical character: a MuJoCo humanoid built from a body shape (see :mod:`.builder`)."""
+
+from mocon.character.builder import (
+    CANONICAL_TO_WORLD,
+    Character,
+    Link,
+    build_character,
+    character_config,
+    character_from_arrays,
+    correction_bounds,
+)
+
+__all__ = [
+    "CANONICAL_TO_WORLD",
+    "Character",
+    "Link",
+    "build_character",
+    "character_config",
+    "character_from_arrays",
+    "correction_bounds",
+]

@@ -1,0 +1,361 @@
+"""The physical character: a humanoid built from a body shape, written as MJCF.
+
+Tree. The SMPL tree restricted to :data:`mocon.body.skeleton.PHYSICAL_JOINTS`: a free root (the pelvis),
+17 ball joints and 2 fixed wrists; feet and hands are merged into the ankle and wrist links, so
+``nq = 7 + 17 * 4 = 75``, ``nv = 6 + 17 * 3 = 57``. Every MuJoCo body is named after the SMPL joint it
+carries (``pelvis``, ``left_hip``, ...), every joint after the paper's joint name (``root``,
+``left_hip``, ``lower_back``, ...), and the bodies are written depth first in the order that makes
+MuJoCo's joint order the order of :data:`~mocon.body.skeleton.MOVABLE_JOINTS` (the 51-D target).
+
+Frames. Each body's frame is the SMPL joint frame: axes of SMPL's canonical rest frame (+Y up, facing
++Z, left +X), origin at the joint, identity joint rotations = the rest (T-) pose. So a ball joint's
+quaternion *is* the SMPL local rotation of that joint, and the root's free-joint quaternion is the SMPL
+global orientation. The world is Z-up: in ``qpos0`` the root quaternion is
+:data:`CANONICAL_TO_WORLD`, +90 deg about X (canonical up +Y -> world +Z, facing +Z -> world -Y, left
++X -> world +X), the AMASS convention, and the pelvis stands at the height that puts the lowest point
+of the feet on z = 0.
+
+Links. For SMPL joint ``j`` the link is the flesh box ``link_boxes(shape)`` gives for ``j`` (the ankle's
+box is united with the foot's, the wrist's with the hand's). The geometry type comes from the
+paper's table (``config/character.yaml``): ``box`` = that box; ``sphere`` of radius the median half
+extent, at the box centre; ``capsule`` along the box's longest axis, radius the mean of the two other
+half extents, ending at the box faces. Masses, Kp, Kd, force limits and the (diagonal) inertias are
+the table's, the centre of mass at the box centre; the total is 53.5 kg for every shape.
+
+Joint limits. The table "limitations of joint rotations for CMA-ES" bounds the *correction* added to a
+reference pose by the sampler, not the joint itself (a reference knee at 1.2 rad plus a correction of
+1.0 is a legal 2.2 rad knee; a ball joint's MuJoCo range is a single cone angle anyway), so the
+character has no joint range limits; the sampler applies the bounds (:func:`correction_bounds`).
+
+PD. Three ``position`` actuators per ball joint with ``gear`` = the joint's x, y, z axes. For a ball
+joint MuJoCo defines the actuator length as ``gear . r`` with ``r`` the joint's axis-angle vector and
+its velocity as ``gear . w`` with ``w`` the joint's local angular velocity, so each actuator applies
+``tau_k = clamp(Kp (target_k - r_k) - Kd w_k, -F, F)`` about axis ``k``, recomputed by MuJoCo at every
+240 Hz step (``ctrl`` = the 51-D axis-angle target). This keeps the state exactly the paper's
+axis-angle (quaternion <-> axis-angle is exact, no Euler gimbal lock as with 3 hinges per joint). The
+force limit is applied per axis (a box), where PyBullet-style code may clamp the norm.
+
+Contacts. Friction 0.9 sliding, 0.3 rolling (``condim`` 6); restitution 0 is a critically damped soft
+contact (``solref`` = time constant, damping ratio 1). Self-collisions are off, as in PyBullet's
+default: character geoms collide with the terrain only (``contype``/``conaffinity`` bits).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from mocon import config as cfg
+from mocon.body.model import BodyModel, LinkBoxes
+from mocon.body.skeleton import (
+    FEET,
+    JOINT_NAMES,
+    MOVABLE_JOINTS,
+    NUM_JOINTS,
+    PARENTS,
+    PHYSICAL_JOINTS,
+)
+from mocon.errors import MoconError
+
+# wxyz quaternion of +90 deg about X: SMPL's canonical Y-up frame -> the Z-up world.
+CANONICAL_TO_WORLD = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0])
+
+# Contact bits: character geoms (2) collide with terrain geoms (1) but not with each other.
+CHAR_CONTYPE, CHAR_CONAFFINITY = 2, 1
+TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 1, 2
+
+# SMPL joints merged into a physical link (no DOF): feet into ankles, hands into wrists.
+_MERGED_INTO = {10: 7, 11: 8, 22: 20, 23: 21}
+
+
+@dataclass(frozen=True)
+class Link:
+    """One rigid body of the character, in its parent's (SMPL joint) frame, canonical axes."""
+
+    smpl: int  # SMPL joint index the body carries; the body is named JOINT_NAMES[smpl]
+    parent: int  # SMPL index of the parent body, -1 for the pelvis
+    joint: str  # the paper's joint name, key into config/character.yaml ("root" for the pelvis)
+    kind: str  # "free", "ball" or "fixed"
+    offset: np.ndarray  # (3,) body origin relative to the parent body origin
+    geom: str  # "box", "sphere" or "capsule"
+    box_center: np.ndarray  # (3,) flesh box centre relative to the body origin
+    box_half: np.ndarray  # (3,) flesh box half extents
+    mass: float
+    inertia: np.ndarray  # (3,) diagonal inertia at the box centre
+    kp: float | None
+    kd: float | None
+    force_limit: float | None
+
+    @property
+    def name(self) -> str:
+        return JOINT_NAMES[self.smpl]
+
+    def geom_xml_attrs(self) -> str:
+        """MJCF attributes (type, size, position) of the link's collision geometry."""
+        c, h = self.box_center, self.box_half
+        if self.geom == "box":
+            return f'type="box" pos="{_v(c)}" size="{_v(h)}"'
+        if self.geom == "sphere":
+            return f'type="sphere" pos="{_v(c)}" size="{_f(float(np.median(h)))}"'
+        if self.geom == "capsule":
+            axis = int(np.argmax(h))
+            others = [h[k] for k in range(3) if k != axis]
+            r = float(min(np.mean(others), h[axis]))
+            half_len = max(float(h[axis]) - r, 1e-4)
+            d = np.zeros(3)
+            d[axis] = half_len
+            return f'type="capsule" fromto="{_v(c - d)} {_v(c + d)}" size="{_f(r)}"'
+        raise MoconError(f"character config: joint {self.joint!r} has unknown geometry {self.geom!r}")
+
+    def lowest_canonical_y(self, origin: np.ndarray) -> float:
+        """Lowest canonical-Y point of the geometry when the body origin is at ``origin`` (rest pose)."""
+        c, h = origin + self.box_center, self.box_half
+        if self.geom == "box":
+            return float(c[1] - h[1])
+        if self.geom == "sphere":
+            return float(c[1] - np.median(h))
+        axis = int(np.argmax(h))
+        r = float(min(np.mean([h[k] for k in range(3) if k != axis]), h[axis]))
+        reach = max(float(h[axis]) - r, 1e-4) if axis == 1 else 0.0
+        return float(c[1] - reach - r)
+
+
+@dataclass(frozen=True)
+class Character:
+    """A humanoid of one body shape: the rest skeleton, its links and the MuJoCo settings."""
+
+    rest_joints: np.ndarray  # (24, 3) canonical rest joint positions (the body model's, for shape)
+    links: tuple[Link, ...]  # pelvis first, then depth first in MOVABLE_JOINTS order
+    shape: np.ndarray  # the body-model shape vector it was built for
+    body_model: str  # id of the body model the shape belongs to
+    standing_height: float  # pelvis height of the rest pose with the feet's lowest point on z = 0
+    config: dict[str, Any] = field(repr=False, compare=False)
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(link.mass for link in self.links))
+
+    def bone_lengths(self) -> np.ndarray:
+        """(24,) distance of every joint to its parent in the rest skeleton (0 for the pelvis)."""
+        out = np.zeros(NUM_JOINTS)
+        for j in range(1, NUM_JOINTS):
+            out[j] = float(np.linalg.norm(self.rest_joints[j] - self.rest_joints[PARENTS[j]]))
+        return out
+
+    def mjcf(self, terrain: Any = None, *, name: str = "mocon_character") -> str:
+        """The MJCF document of the character on ``terrain`` (a :mod:`mocon.sim.terrain` object, or
+        None for a flat floor at z = 0; anything with ``asset_xml()`` and ``worldbody_xml()``)."""
+        if terrain is None:
+            from mocon.sim.terrain import Plane  # local: terrain lives in sim, it only emits XML
+
+            terrain = Plane()
+        return _mjcf(self, terrain, name)
+
+
+def _f(x: float) -> str:
+    return f"{x:.9g}"
+
+
+def _v(v: np.ndarray) -> str:
+    return " ".join(_f(float(x)) for x in v)
+
+
+def _as_np(x: Any) -> np.ndarray:
+    if hasattr(x, "detach"):
+        x = x.detach().cpu().numpy()
+    return np.asarray(x, dtype=np.float64)
+
+
+def character_config() -> dict[str, Any]:
+    """The character tables (``config/character.yaml``)."""
+    return cfg.load("character")
+
+
+def correction_bounds() -> np.ndarray:
+    """(51, 2) lower/upper correction bound per DOF of the 51-D target (CMA-ES table), radians."""
+    bounds = character_config()["bounds"]
+    out = np.empty((3 * len(MOVABLE_JOINTS), 2))
+    for i, j in enumerate(MOVABLE_JOINTS):
+        b = bounds[j.name]
+        for k in range(3):
+            out[3 * i + k] = (b[2 * k], b[2 * k + 1])
+    return out
+
+
+def build_character(body: BodyModel, shape: Any = None, *, config: dict[str, Any] | None = None) -> Character:
+    """The character for ``shape`` (default: the body model's zero shape) of ``body``."""
+    import torch
+
+    if shape is None:
+        shape = body.zero_shape()
+    shape_t = torch.as_tensor(np.asarray(_as_np(shape)), dtype=torch.float64)
+    with torch.no_grad():
+        rest = _as_np(body.rest_joints(shape_t))
+        boxes = body.link_boxes(shape_t)
+    return character_from_arrays(
+        rest, boxes, shape=_as_np(shape_t), body_model=getattr(body, "model_id", "unknown"), config=config
+    )
+
+
+def character_from_arrays(
+    rest_joints: Any,
+    link_boxes: LinkBoxes,
+    *,
+    shape: Any = (),
+    body_model: str = "unknown",
+    config: dict[str, Any] | None = None,
+) -> Character:
+    """The character from a rest skeleton (24, 3) and per-joint flesh boxes (canonical frame)."""
+    conf = character_config() if config is None else config
+    rest = _as_np(rest_joints)
+    centers, halves = _as_np(link_boxes.center), np.abs(_as_np(link_boxes.half_extents))
+    if rest.shape != (NUM_JOINTS, 3) or centers.shape != (NUM_JOINTS, 3) or halves.shape != (NUM_JOINTS, 3):
+        raise MoconError("body model must give (24, 3) rest joints and link boxes")
+    if not (np.isfinite(rest).all() and np.isfinite(centers).all() and np.isfinite(halves).all()):
+        raise MoconError("body model gave a non-finite rest skeleton or link boxes")
+
+    # Flesh box of each physical link, relative to its joint; merged joints are united into it.
+    box_lo = centers - halves
+    box_hi = centers + halves
+    for child, parent in _MERGED_INTO.items():
+        off = rest[child] - rest[parent]
+        box_lo[parent] = np.minimum(box_lo[parent], box_lo[child] + off)
+        box_hi[parent] = np.maximum(box_hi[parent], box_hi[child] + off)
+    box_c = (box_lo + box_hi) / 2
+    box_h = np.maximum((box_hi - box_lo) / 2, 1e-3)
+
+    tables = conf["joints"]
+    inertia = float(conf["inertia_diagonal"])
+
+    def make(smpl: int, joint: str, kind: str) -> Link:
+        row = tables[joint]
+        parent = PARENTS[smpl] if smpl else -1
+        offset = rest[smpl] - rest[parent] if parent >= 0 else np.zeros(3)
+        return Link(
+            smpl=smpl,
+            parent=parent,
+            joint=joint,
+            kind=kind,
+            offset=offset,
+            geom=str(row["geometry"]),
+            box_center=box_c[smpl],
+            box_half=box_h[smpl],
+            mass=float(row["mass"]),
+            inertia=np.full(3, inertia),
+            kp=None if row["kp"] is None else float(row["kp"]),
+            kd=None if row["kd"] is None else float(row["kd"]),
+            force_limit=None if row["force_limit"] is None else float(row["force_limit"]),
+        )
+
+    links = [make(0, "root", "free")]
+    links += [make(j.smpl, j.name, "ball" if j.movable else "fixed") for j in PHYSICAL_JOINTS]
+    total = sum(link.mass for link in links)
+    want = float(conf["properties"]["total_mass"])
+    if abs(total - want) > 1e-9:
+        raise MoconError(f"character config: link masses sum to {total} kg, the table says {want} kg")
+
+    lowest = min(link.lowest_canonical_y(rest[link.smpl]) for link in links)
+    standing = float(rest[0, 1] - lowest)
+    return Character(
+        rest_joints=rest,
+        links=tuple(links),
+        shape=_as_np(shape).reshape(-1),
+        body_model=body_model,
+        standing_height=standing,
+        config=conf,
+    )
+
+
+def _mjcf(ch: Character, terrain: Any, name: str) -> str:
+    conf = ch.config
+    props, mj = conf["properties"], conf["mujoco"]
+    dt = 1.0 / float(props["control_hz"])
+    fr = f"{_f(props['lateral_friction'])} {_f(mj['torsional_friction'])} {_f(props['rolling_friction'])}"
+    solref = " ".join(_f(x) for x in mj["solref"])
+    solimp = " ".join(_f(x) for x in mj["solimp"])
+    armature = _f(float(mj["armature"]))
+    children: dict[int, list[Link]] = {}
+    for link in ch.links[1:]:
+        children.setdefault(link.parent, []).append(link)
+    margin = float(mj["touch_margin"])
+
+    def body_xml(link: Link, depth: int) -> list[str]:
+        pad = "  " * depth
+        out: list[str] = []
+        if link.kind == "free":
+            pos = np.array([0.0, 0.0, ch.standing_height])
+            out.append(f'{pad}<body name="{link.name}" pos="{_v(pos)}" quat="{_v(CANONICAL_TO_WORLD)}">')
+            out.append(f'{pad}  <freejoint name="root"/>')
+        else:
+            out.append(f'{pad}<body name="{link.name}" pos="{_v(link.offset)}">')
+            if link.kind == "ball":
+                out.append(f'{pad}  <joint name="{link.joint}" type="ball" armature="{armature}"/>')
+        out.append(
+            f'{pad}  <inertial pos="{_v(link.box_center)}" mass="{_f(link.mass)}" '
+            f'diaginertia="{_v(link.inertia)}"/>'
+        )
+        out.append(f'{pad}  <geom name="{link.name}" class="character" {link.geom_xml_attrs()}/>')
+        out.append(f'{pad}  <site name="{link.name}" pos="0 0 0" size="0.01"/>')
+        for merged, into in _MERGED_INTO.items():
+            if into == link.smpl:
+                off = ch.rest_joints[merged] - ch.rest_joints[into]
+                out.append(f'{pad}  <site name="{JOINT_NAMES[merged]}" pos="{_v(off)}" size="0.01"/>')
+        if link.smpl in (7, 8):  # ankles carry the feet: touch sensor volume around the foot box
+            foot = JOINT_NAMES[FEET[0] if link.smpl == 7 else FEET[1]]
+            out.append(
+                f'{pad}  <site name="{foot}_touch" type="box" pos="{_v(link.box_center)}" '
+                f'size="{_v(link.box_half + margin)}" rgba="0 1 0 0.2"/>'
+            )
+        for child in children.get(link.smpl, []):
+            out += body_xml(child, depth + 1)
+        out.append(f"{pad}</body>")
+        return out
+
+    act = []
+    for link in ch.links:
+        if link.kind != "ball":
+            continue
+        for k, axis in enumerate("xyz"):
+            gear = " ".join("1" if i == k else "0" for i in range(6))
+            act.append(
+                f'    <position name="{link.joint}_{axis}" joint="{link.joint}" gear="{gear}" '
+                f'kp="{_f(link.kp)}" kv="{_f(link.kd)}" forcerange="{_f(-link.force_limit)} '
+                f'{_f(link.force_limit)}"/>'
+            )
+    sensors = [f'    <touch name="{JOINT_NAMES[f]}_touch" site="{JOINT_NAMES[f]}_touch"/>' for f in FEET]
+    lines = [
+        f'<mujoco model="{name}">',
+        '  <compiler angle="radian" autolimits="true"/>',
+        f'  <option timestep="{_f(dt)}" gravity="0 0 {_f(-float(props["gravity"]))}" '
+        f'integrator="{mj["integrator"]}" jacobian="{mj["jacobian"]}" solver="{mj["solver"]}" '
+        f'iterations="{int(mj["iterations"])}" ls_iterations="{int(mj["ls_iterations"])}"/>',
+        "  <default>",
+        '    <default class="character">',
+        f'      <geom contype="{CHAR_CONTYPE}" conaffinity="{CHAR_CONAFFINITY}" condim="{int(mj["condim"])}" '
+        f'friction="{fr}" solref="{solref}" solimp="{solimp}" rgba="0.8 0.6 0.4 1"/>',
+        "    </default>",
+        '    <default class="terrain">',
+        f'      <geom contype="{TERRAIN_CONTYPE}" conaffinity="{TERRAIN_CONAFFINITY}" '
+        f'condim="{int(mj["condim"])}" friction="{fr}" solref="{solref}" solimp="{solimp}" '
+        'rgba="0.5 0.5 0.55 1"/>',
+        "    </default>",
+        "  </default>",
+        "  <asset>",
+        terrain.asset_xml(),
+        "  </asset>",
+        "  <worldbody>",
+        '    <light name="sun" pos="0 0 5" dir="0 0 -1" directional="true"/>',
+        terrain.worldbody_xml(),
+        *body_xml(ch.links[0], 2),
+        "  </worldbody>",
+        "  <actuator>",
+        *act,
+        "  </actuator>",
+        "  <sensor>",
+        *sensors,
+        "  </sensor>",
+        "</mujoco>",
+    ]
+    return "\n".join(line for line in lines if line) + "\n"

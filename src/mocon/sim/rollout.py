@@ -1,0 +1,320 @@
+"""Batched simulation of one 30 Hz frame for many candidate targets (MuJoCo ``rollout``).
+
+For K start states and N target poses per state (51-D axis-angle joint targets), every candidate is
+simulated for one sampling frame: ``substeps`` (8) MuJoCo steps at 240 Hz with the targets held in
+``ctrl``, so the position actuators recompute the PD torques at every step. All K x N candidates go
+through one call of ``mujoco.rollout`` on a persistent thread pool: no Python loop over candidates.
+
+A rollout is bit-identical to serial ``mj_step`` from the same full-physics state when the same
+``qacc_warmstart`` is given (``initial_warmstart``; default zeros, what :meth:`Simulator.serial_frame`
+uses too). The rollout does not return the end warmstart, so a frame always starts from the given one.
+
+After the rollout, what the sampling losses need is computed for the end states by vectorised forward
+kinematics in numpy (:class:`Kinematics`; equal to MuJoCo's ``mj_kinematics``/``mj_comPos`` to
+rounding): the 24 SMPL joints' world positions and linear velocities, the centre of mass and its
+velocity, the end effectors (skeleton.END_EFFECTORS: feet, hands, head). Foot contact comes from
+the touch sensors around the feet: a foot is in contact when its sensor read a force in any of the
+frame's substeps (MuJoCo computes sensors at the start of each step, so this covers the states from
+the frame's start to one substep before its end).
+
+A candidate is *invalid* when during the frame any state value is not finite, a root or joint speed
+exceeds ``config/character.yaml`` ``mujoco.max_root_speed`` / ``max_joint_speed``, or MuJoCo reset the
+simulation (its reaction to a diverging step: the time then does not advance to ``substeps * dt``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import mujoco
+import numpy as np
+from mujoco import rollout as mj_rollout
+
+from mocon.body.skeleton import END_EFFECTORS, FEET, JOINT_NAMES, NUM_JOINTS
+from mocon.errors import MoconError
+from mocon.sim.state import STATE_DIM, StateMap, quat_to_matrix
+
+_FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+
+
+@dataclass(frozen=True)
+class FrameBatch:
+    """The end of one simulated frame for K start states x N candidates (all arrays lead with K, N)."""
+
+    state: np.ndarray  # (K, N, 114) end states (q, qdot), see mocon.sim.state
+    joints: np.ndarray  # (K, N, 24, 3) world positions of the 24 SMPL joints
+    joint_vel: np.ndarray  # (K, N, 24, 3) their world linear velocities
+    com: np.ndarray  # (K, N, 3) centre of mass, world
+    com_vel: np.ndarray  # (K, N, 3) its velocity
+    end_effectors: np.ndarray  # (K, N, 5, 3) = joints[..., END_EFFECTORS, :]
+    foot_contact: np.ndarray  # (K, N, 2) bool, left / right foot touched the terrain during the frame
+    valid: np.ndarray  # (K, N) bool, False: the candidate blew up (see module docstring)
+    qpos: np.ndarray  # (K, N, nq) MuJoCo end configuration
+    qvel: np.ndarray  # (K, N, nv) MuJoCo end velocity
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.valid.shape  # type: ignore[return-value]
+
+
+class Kinematics:
+    """Vectorised forward kinematics of a character model: positions, velocities, centre of mass."""
+
+    def __init__(self, model: mujoco.MjModel, body_names: tuple[str, ...] | None = None):
+        root = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, JOINT_NAMES[0])
+        if root < 0:
+            raise MoconError("model has no body 'pelvis': not a mocon character")
+        bodies = [b for b in range(model.nbody) if model.body_rootid[b] == root]
+        self.bodies = bodies
+        self.parent = {b: int(model.body_parentid[b]) for b in bodies}
+        self.pos = {b: model.body_pos[b].copy() for b in bodies}
+        self.rot = {b: quat_to_matrix(model.body_quat[b]) for b in bodies}
+        self.ipos = {b: model.body_ipos[b].copy() for b in bodies}
+        self.mass = np.array([model.body_mass[b] for b in bodies])
+        self.jtype: dict[int, int] = {}
+        self.qadr: dict[int, int] = {}
+        self.vadr: dict[int, int] = {}
+        for b in bodies:
+            n = int(model.body_jntnum[b])
+            if n == 0:
+                continue
+            if n != 1:
+                raise MoconError("character bodies have at most one joint")
+            j = int(model.body_jntadr[b])
+            self.jtype[b] = int(model.jnt_type[j])
+            self.qadr[b] = int(model.jnt_qposadr[j])
+            self.vadr[b] = int(model.jnt_dofadr[j])
+        if self.jtype.get(root) != mujoco.mjtJoint.mjJNT_FREE:
+            raise MoconError("the pelvis must carry the free root joint")
+        self.root = root
+        sites = []
+        for name in JOINT_NAMES:
+            s = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+            if s < 0:
+                raise MoconError(f"model has no site {name!r} at the SMPL joint")
+            sites.append(s)
+        self.site_body = [int(model.site_bodyid[s]) for s in sites]
+        self.site_pos = np.array([model.site_pos[s] for s in sites])
+
+    def __call__(self, qpos: np.ndarray, qvel: np.ndarray) -> dict[str, np.ndarray]:
+        """qpos (M, nq), qvel (M, nv) -> joints, joint_vel (M, 24, 3), com, com_vel (M, 3)."""
+        m = qpos.shape[0]
+        xr: dict[int, np.ndarray] = {}
+        xp: dict[int, np.ndarray] = {}
+        w: dict[int, np.ndarray] = {}
+        v: dict[int, np.ndarray] = {}
+        com = np.zeros((m, 3))
+        com_vel = np.zeros((m, 3))
+        for i, b in enumerate(self.bodies):
+            jt = self.jtype.get(b)
+            if b == self.root:
+                a, d = self.qadr[b], self.vadr[b]
+                xp[b] = qpos[:, a : a + 3]
+                xr[b] = quat_to_matrix(qpos[:, a + 3 : a + 7])
+                v[b] = qvel[:, d : d + 3]
+                w[b] = np.einsum("mij,mj->mi", xr[b], qvel[:, d + 3 : d + 6])
+            else:
+                p = self.parent[b]
+                xp[b] = xp[p] + xr[p] @ self.pos[b]
+                r = xr[p] @ self.rot[b]
+                w_b = w[p]
+                if jt == mujoco.mjtJoint.mjJNT_BALL:
+                    a, d = self.qadr[b], self.vadr[b]
+                    r = r @ quat_to_matrix(qpos[:, a : a + 4])
+                    w_b = w_b + np.einsum("mij,mj->mi", r, qvel[:, d : d + 3])
+                elif jt is not None:
+                    raise MoconError("character joints must be ball joints")
+                xr[b] = r
+                w[b] = w_b
+                v[b] = v[p] + np.cross(w[p], xp[b] - xp[p])
+            off = xr[b] @ self.ipos[b]
+            com += self.mass[i] * (xp[b] + off)
+            com_vel += self.mass[i] * (v[b] + np.cross(w[b], off))
+        total = self.mass.sum()
+        joints = np.empty((m, NUM_JOINTS, 3))
+        joint_vel = np.empty((m, NUM_JOINTS, 3))
+        for k, (b, sp) in enumerate(zip(self.site_body, self.site_pos, strict=True)):
+            off = xr[b] @ sp
+            joints[:, k] = xp[b] + off
+            joint_vel[:, k] = v[b] + np.cross(w[b], off)
+        return {"joints": joints, "joint_vel": joint_vel, "com": com / total, "com_vel": com_vel / total}
+
+
+def compile_model(character: Any, terrain: Any = None) -> mujoco.MjModel:
+    """The MuJoCo model of ``character`` (mocon.character.Character) on ``terrain``."""
+    xml = character.mjcf(terrain)
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        raise MoconError(f"MuJoCo rejected the character model: {exc}") from None
+
+
+class Simulator:
+    """A character on a terrain in MuJoCo, with a persistent rollout thread pool.
+
+    Use as a context manager (or call :meth:`close`) to stop the pool's threads.
+    """
+
+    def __init__(self, character: Any, terrain: Any = None, *, nthread: int = 1, model: Any = None):
+        self.character = character
+        self.model: mujoco.MjModel = compile_model(character, terrain) if model is None else model
+        conf = character.config
+        self.substeps = int(conf["properties"]["substeps"])
+        self.dt = float(self.model.opt.timestep)
+        mj = conf["mujoco"]
+        self.max_root_speed = float(mj["max_root_speed"])
+        self.max_joint_speed = float(mj["max_joint_speed"])
+        self.touch_threshold = float(mj["touch_threshold"])
+        self.map = StateMap(self.model)
+        self.kin = Kinematics(self.model)
+        self.nthread = max(0, int(nthread))
+        self._datas = [mujoco.MjData(self.model) for _ in range(max(1, self.nthread))]
+        pool_threads = self.nthread if self.nthread > 1 else 0  # 0 or 1: run on the calling thread
+        self._pool: mj_rollout.Rollout | None = mj_rollout.Rollout(nthread=pool_threads)
+        self.nstate = mujoco.mj_stateSize(self.model, _FULL)
+        self._template = np.empty(self.nstate)
+        mujoco.mj_getState(self.model, self._datas[0], self._template, _FULL)
+        touch_ids = [
+            mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SENSOR, f"{JOINT_NAMES[f]}_touch") for f in FEET
+        ]
+        self._touch = np.array([int(self.model.sensor_adr[i]) for i in touch_ids])
+        self._buf: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+
+    # -- lifecycle
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool = None
+
+    def __enter__(self) -> Simulator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- states
+    def standing_state(self) -> np.ndarray:
+        """(114,) the rest pose standing on z = 0 at the origin, at rest (``qpos0``)."""
+        return self.map.from_mujoco(self.model.qpos0, np.zeros(self.model.nv))
+
+    def full_state(self, states: np.ndarray, time: float = 0.0) -> np.ndarray:
+        """(..., 114) -> (..., nstate) MuJoCo full-physics states (time, qpos, qvel)."""
+        s = np.asarray(states, dtype=np.float64)
+        qpos, qvel = self.map.to_mujoco(s)
+        out = np.broadcast_to(self._template, s.shape[:-1] + (self.nstate,)).copy()
+        out[..., 0] = time
+        out[..., 1 : 1 + self.model.nq] = qpos
+        out[..., 1 + self.model.nq : 1 + self.model.nq + self.model.nv] = qvel
+        return out
+
+    # -- simulation
+    def frame(
+        self,
+        states: np.ndarray,
+        targets: np.ndarray,
+        *,
+        warmstart: np.ndarray | None = None,
+        chunk_size: int | None = None,
+    ) -> FrameBatch:
+        """Simulate one sampling frame for every (start state, target) pair.
+
+        Args:
+            states: (K, 114) start states (or (114,) for K = 1).
+            targets: (K, N, 51) axis-angle joint targets, or (N, 51) shared by every start state.
+            warmstart: (K, nv) MuJoCo ``qacc_warmstart`` per start state (default zeros).
+        """
+        s = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        if s.ndim != 2 or s.shape[1] != STATE_DIM:
+            raise MoconError(f"start states must be (K, {STATE_DIM}), got {np.shape(states)}")
+        k = s.shape[0]
+        t = np.asarray(targets, dtype=np.float64)
+        if t.ndim == 2:
+            t = np.broadcast_to(t, (k,) + t.shape)
+        if t.ndim != 3 or t.shape[0] != k or t.shape[2] != self.model.nu:
+            raise MoconError(f"targets must be (K={k}, N, {self.model.nu}), got {np.shape(targets)}")
+        n = t.shape[1]
+        b = k * n
+        init = np.repeat(self.full_state(s), n, axis=0)
+        ctrl = np.ascontiguousarray(t.reshape(b, 1, self.model.nu).repeat(self.substeps, axis=1))
+        ws = (
+            np.zeros((b, self.model.nv))
+            if warmstart is None
+            else np.repeat(np.asarray(warmstart, dtype=np.float64).reshape(k, self.model.nv), n, axis=0)
+        )
+        state_out, sensor_out = self._buffers(b)
+        if self._pool is None:
+            raise MoconError("simulator is closed")
+        self._pool.rollout(
+            self.model,
+            self._datas,
+            init,
+            ctrl,
+            initial_warmstart=ws,
+            state=state_out,
+            sensordata=sensor_out,
+            nstep=self.substeps,
+            chunk_size=chunk_size,
+        )
+        return self._frame_batch(state_out, sensor_out, k, n)
+
+    def _buffers(self, b: int) -> tuple[np.ndarray, np.ndarray]:
+        if b not in self._buf:
+            self._buf.clear()
+            self._buf[b] = (
+                np.empty((b, self.substeps, self.nstate)),
+                np.empty((b, self.substeps, self.model.nsensordata)),
+            )
+        st, se = self._buf[b]
+        return st, se
+
+    def _frame_batch(self, traj: np.ndarray, sensors: np.ndarray, k: int, n: int) -> FrameBatch:
+        nq, nv = self.model.nq, self.model.nv
+        end = traj[:, -1]
+        qpos = end[:, 1 : 1 + nq].copy()
+        qvel = end[:, 1 + nq : 1 + nq + nv].copy()
+        vel = traj[:, :, 1 + nq : 1 + nq + nv]
+        finite = np.isfinite(traj).all(axis=(1, 2))
+        with np.errstate(invalid="ignore"):
+            root_speed = np.abs(vel[:, :, 0:3]).max(axis=(1, 2))
+            joint_speed = np.abs(vel[:, :, 3:]).max(axis=(1, 2))
+        time_ok = np.abs(traj[:, -1, 0] - self.substeps * self.dt) < 0.5 * self.dt
+        valid = finite & time_ok & (root_speed <= self.max_root_speed) & (joint_speed <= self.max_joint_speed)
+        # Invalid candidates get a finite placeholder end state (the start-free qpos0 at rest) so
+        # downstream maths never sees NaN; they must be discarded by ``valid``.
+        if not valid.all():
+            qpos[~valid] = self.model.qpos0
+            qvel[~valid] = 0.0
+        kin = self.kin(qpos, qvel)
+        touch = sensors[:, :, self._touch]
+        contact = np.nan_to_num(touch, nan=0.0).max(axis=1) > self.touch_threshold
+        state = self.map.from_mujoco(qpos, qvel)
+
+        def kn(x: np.ndarray) -> np.ndarray:
+            return x.reshape((k, n) + x.shape[1:])
+
+        joints = kn(kin["joints"])
+        return FrameBatch(
+            state=kn(state),
+            joints=joints,
+            joint_vel=kn(kin["joint_vel"]),
+            com=kn(kin["com"]),
+            com_vel=kn(kin["com_vel"]),
+            end_effectors=joints[:, :, list(END_EFFECTORS)],
+            foot_contact=kn(contact),
+            valid=kn(valid),
+            qpos=kn(qpos),
+            qvel=kn(qvel),
+        )
+
+    def serial_frame(self, state: np.ndarray, target: np.ndarray, warmstart: np.ndarray | None = None):
+        """Reference: one frame by serial ``mj_step`` on a fresh MjData; returns the (nstate,) end state."""
+        d = mujoco.MjData(self.model)
+        mujoco.mj_setState(self.model, d, self.full_state(np.asarray(state)), _FULL)
+        d.qacc_warmstart[:] = 0.0 if warmstart is None else warmstart
+        d.ctrl[:] = target
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.model, d)
+        out = np.empty(self.nstate)
+        mujoco.mj_getState(self.model, d, out, _FULL)
+        return out
