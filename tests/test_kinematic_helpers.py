@@ -57,8 +57,13 @@ def body_model() -> BodyModel:
         from mocon.body import load_body_model  # type: ignore[attr-defined]
 
         return load_body_model("free")
-    except Exception:  # noqa: BLE001 - FreeBody not there (yet): fall back
-        return StandInBody()
+    except Exception:  # noqa: BLE001 - no loader (yet): try FreeBody itself, then the stand-in
+        try:
+            from mocon.body.free import FreeBody
+
+            return FreeBody()
+        except Exception:  # noqa: BLE001
+            return StandInBody()
 
 
 def clip(name: str = "walk", frames: int = 30, fps: float = 30.0):

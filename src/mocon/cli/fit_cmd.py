@@ -1,0 +1,122 @@
+"""``mocon fit KEYPOINTS -o reference.npz``: the 4-stage kinematic fit of a reference motion.
+
+Keypoints: our ``kp.json``, AlphaPose / OpenPose / COCO JSON (via :mod:`mocon.formats.keypoints`), or
+an ``.npy`` / ``.npz`` array (T, 17, 3) of x, y, confidence (npz key ``keypoints``, optional ``fps``).
+Camera: ``--camera cam.json`` (see :mod:`mocon.kinematic.camera`), else the default camera for the
+image size (``--width``/``--height`` or the track's), 1 m above the ground looking along +Y.
+Scene for the stage-4 interaction term: ``--scene MESH``, ``--stairs HEIGHT,DEPTH,COUNT``, else the
+ground plane ``z = --ground`` (``--no-scene`` turns the term off). The output is written atomically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import typer
+
+from mocon.cli.app import app
+from mocon.errors import MoconError
+
+
+def _read_keypoints(path: Path) -> tuple[np.ndarray, float | None, tuple[int, int] | None, Any]:
+    """(keypoints (T,17,3), fps or None, (width, height) or None, the track object or None)."""
+    if not path.is_file():
+        raise MoconError(f"{path}: no such file")
+    if path.suffix in (".npy", ".npz"):
+        try:
+            data = np.load(path, allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise MoconError(f"{path}: not a readable numpy file ({exc})") from None
+        if path.suffix == ".npy":
+            return np.asarray(data), None, None, None
+        with data:
+            if "keypoints" not in data.files:
+                raise MoconError(f"{path}: missing field 'keypoints'")
+            fps = float(data["fps"]) if "fps" in data.files else None
+            size = (int(data["width"]), int(data["height"])) if "width" in data.files else None
+            return np.asarray(data["keypoints"]), fps, size, None
+    try:
+        from mocon.formats import keypoints as kpfmt
+    except ImportError:
+        raise MoconError(f"{path}: keypoint JSON readers are not available; pass an .npy/.npz") from None
+    reader = getattr(kpfmt, "load_keypoints", None) or getattr(kpfmt, "read_keypoints", None)
+    if reader is None:
+        raise MoconError("mocon.formats.keypoints has no load_keypoints reader")
+    track = reader(path)
+    kp = np.asarray(getattr(track, "keypoints", track))
+    fps = getattr(track, "fps", None)
+    w, h = getattr(track, "width", None), getattr(track, "height", None)
+    return kp, fps, ((int(w), int(h)) if w and h else None), track
+
+
+def _parse_stairs(text: str):
+    from mocon.kinematic.scene import Stairs
+
+    try:
+        h, d, n = text.split(",")
+        return Stairs(step_height=float(h), step_depth=float(d), num_steps=int(n))
+    except ValueError:
+        raise MoconError(f"--stairs wants HEIGHT,DEPTH,COUNT (e.g. 0.15,0.3,4), got {text!r}") from None
+
+
+@app.command()
+def fit(
+    keypoints: Annotated[Path, typer.Argument(help="kp.json, AlphaPose/OpenPose/COCO JSON or .npy/.npz")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Reference motion npz to write.")],
+    camera: Annotated[Path | None, typer.Option(help="Camera JSON (K, R, t, width, height).")] = None,
+    scene: Annotated[Path | None, typer.Option(help="Scene mesh (any format trimesh reads).")] = None,
+    stairs: Annotated[str | None, typer.Option(help="Stairs scene HEIGHT,DEPTH,COUNT (metres).")] = None,
+    ground: Annotated[float, typer.Option(help="Ground plane height when no scene is given.")] = 0.0,
+    no_scene: Annotated[bool, typer.Option("--no-scene", help="No interaction term.")] = False,
+    fps: Annotated[float | None, typer.Option(help="Frame rate (default: the track's, else 30).")] = None,
+    frames: Annotated[int | None, typer.Option(help="Expected number of frames (checked).")] = None,
+    width: Annotated[int | None, typer.Option(help="Image width for the default camera.")] = None,
+    height: Annotated[int | None, typer.Option(help="Image height for the default camera.")] = None,
+    iterations_scale: Annotated[float, typer.Option(help="Multiply every stage's iterations.")] = 1.0,
+    sdf_resolution: Annotated[int | None, typer.Option(help="SDF grid points per axis (256).")] = None,
+    body_model: Annotated[str, typer.Option(help="Body model id.")] = "free",
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Fit a reference motion (pose, global rotation/translation, one shape) to 2D keypoints."""
+    from mocon.body import load_body_model
+    from mocon.kinematic.camera import Camera
+    from mocon.kinematic.fit import FitConfig, check_keypoints
+    from mocon.kinematic.fit import fit as run_fit
+    from mocon.kinematic.scene import load_mesh, plane_mesh
+
+    if sum(x is not None for x in (scene, stairs)) + no_scene > 1:
+        raise MoconError("give at most one of --scene, --stairs, --no-scene")
+    if iterations_scale <= 0:
+        raise MoconError(f"--iterations-scale must be positive, got {iterations_scale}")
+    kp, kp_fps, size, track = _read_keypoints(keypoints)
+    kp = check_keypoints(kp, frames, source=str(keypoints))
+    if camera is not None:
+        cam = Camera.load(camera)
+    else:
+        w, h = (width, height) if width and height else (size or (None, None))
+        if not (w and h):
+            raise MoconError("no camera: give --camera, or --width and --height of the images")
+        cam = Camera.default_for_image(int(w), int(h))
+    if no_scene:
+        mesh = None
+    elif scene is not None:
+        mesh = load_mesh(str(scene))
+    elif stairs is not None:
+        mesh = _parse_stairs(stairs).mesh()
+    else:
+        mesh = plane_mesh(ground)
+    overrides = {} if sdf_resolution is None else {"sdf_resolution": int(sdf_resolution)}
+    cfg = FitConfig.default(iterations_scale=iterations_scale, **overrides)
+    body = load_body_model(body_model)
+    res = run_fit(
+        kp, cam, body, fps=fps or kp_fps, scene=mesh, config=cfg, progress=not quiet, num_frames=frames
+    )
+    res.motion.source = str(keypoints)
+    res.motion.save(output)
+    final = res.history[-1] if res.history else {}
+    typer.echo(
+        f"{output}: frames={res.motion.num_frames} fps={res.motion.fps:g} "
+        f"data={final.get('data', float('nan')):.4g} interaction={final.get('interaction', 0.0):.4g}"
+    )
