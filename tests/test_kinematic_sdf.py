@@ -1,0 +1,45 @@
+import numpy as np
+import pytest
+import torch
+
+from mocon.kinematic.scene import Stairs, plane_mesh
+from mocon.kinematic.sdf import SceneSDF, geman_mcclure
+
+
+def test_stairs_mesh_is_watertight_with_the_right_volume_and_heights():
+    st = Stairs(step_height=0.2, step_depth=0.3, num_steps=3, width=2.0, floor_depth=1.0, landing_depth=1.0)
+    mesh = st.mesh()
+    assert mesh.is_watertight and mesh.is_volume
+    area = 0.3 * 0.2 * (1 + 2 + 3) + 1.0 * 0.6 + (1.0 + 0.9 + 1.0) * st.thickness
+    assert mesh.volume == pytest.approx(area * 2.0)
+    assert np.allclose(st.height(np.zeros(4), np.array([-0.5, 0.1, 0.7, 3.0])), [0.0, 0.2, 0.6, 0.6])
+
+
+def test_mesh_sdf_matches_plane_and_stairs_geometry():
+    bounds = np.array([[-0.8, -0.8, -0.4], [0.8, 1.6, 1.0]])
+    plane = SceneSDF.from_mesh(plane_mesh(0.0), bounds=bounds, resolution=33)
+    exact = SceneSDF.from_plane(bounds, 0.0, resolution=33)
+    pts = np.array([[0.1, 0.2, 0.3], [0.0, 0.0, -0.05], [0.3, -0.2, 0.02]])
+    assert np.allclose(plane.sample_numpy(pts), pts[:, 2], atol=1e-6)
+    assert np.allclose(exact.sample_numpy(pts), pts[:, 2], atol=1e-9)
+    st = Stairs(step_height=0.2, step_depth=0.3, num_steps=3)
+    sdf = SceneSDF.from_mesh(st.mesh(), bounds=bounds, resolution=49)
+    on_tread = np.array([[0.0, 0.45, 0.5], [0.0, 0.45, 0.35], [0.0, 1.3, 0.7], [0.0, -0.5, 0.1]])
+    assert np.allclose(sdf.sample_numpy(on_tread), [0.1, -0.05, 0.1, 0.1], atol=0.01)
+
+
+def test_sampling_is_differentiable_and_extends_outside_the_box():
+    sdf = SceneSDF.from_plane(np.array([[-1, -1, -0.5], [1, 1, 0.5]]), 0.0, resolution=17)
+    p = torch.tensor([[0.2, 0.1, 0.13], [0.0, 0.0, 1.5], [0.0, 0.0, -1.0]], dtype=torch.float64)
+    p.requires_grad_(True)
+    d = sdf.sample(p)
+    assert torch.allclose(d, torch.tensor([0.13, 1.5, -1.0], dtype=torch.float64))
+    d.sum().backward()
+    assert torch.allclose(p.grad[:, 2], torch.ones(3, dtype=torch.float64))
+
+
+def test_geman_mcclure():
+    x = torch.tensor([0.0, 0.02, 1e3], dtype=torch.float64)
+    assert torch.allclose(
+        geman_mcclure(x, 0.02), torch.tensor([0.0, 0.5, 1.0], dtype=torch.float64), atol=1e-6
+    )
