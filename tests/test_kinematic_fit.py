@@ -1,0 +1,109 @@
+"""The fit on synthetic observations of a DeepMimic walk (short clips, few iterations)."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from mocon.cli import main
+from mocon.errors import MoconError
+from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
+from mocon.kinematic import synthetic
+from mocon.kinematic.fit import FitConfig, fit, foot_points
+from mocon.kinematic.scene import Stairs
+from mocon.motion import Motion
+from test_kinematic_helpers import body_model, clip
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def body():
+    return body_model()
+
+
+@pytest.fixture(scope="module")
+def walk_obs(body):
+    m = synthetic.place_on_ground(clip("walk", 30), body)
+    return synthetic.observe(m, body, noise_px=2.0, dropout=0.05, seed=1)
+
+
+def test_synthetic_observation_has_noise_and_dropouts(body, walk_obs):
+    kp = walk_obs.keypoints
+    assert kp.shape == (30, 17, 3)
+    assert ((kp[..., 2] == 0) == (kp[..., :2] == 0).all(-1)).all()
+    assert 0 < (kp[..., 2] == 0).mean() < 0.2
+    clean = walk_obs.camera.project(walk_obs.keypoints3d)
+    seen = kp[..., 2] > 0
+    err = np.linalg.norm(kp[..., :2] - clean, axis=-1)[seen]
+    assert 1.0 < err.mean() < 4.0
+
+
+def test_fit_beats_its_initialisation(body, walk_obs):
+    res = fit(walk_obs, walk_obs.camera, body, config=FitConfig.default(iterations_scale=0.5), progress=False)
+    ji = synthetic.pose(res.init, body).joints.numpy()
+    jf = synthetic.pose(res.motion, body).joints.numpy()
+    gt = walk_obs.joints
+    assert mpjpe(jf, gt) < 0.75 * mpjpe(ji, gt)
+    assert pa_mpjpe(jf, gt) < 0.75 * pa_mpjpe(ji, gt)
+    assert res.history[-1]["data"] < res.history[0]["data"]
+    assert len(res.history) == 4 and res.motion.num_frames == 30
+
+
+def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(body):
+    st = Stairs(step_height=0.15, step_depth=0.3, num_steps=3, landing_depth=3.0)
+    m = clip("walk", 30)
+    top = st.start + st.num_steps * st.step_depth
+    m = synthetic.place_on_ground(m, body, st.height, offset=(0.0, top + 0.6 - m.trans[:, 1].mean()))
+    obs = synthetic.observe(m, body, noise_px=2.0, dropout=0.05)
+    cfg = FitConfig.default(sdf_resolution=64)
+    scores = {}
+    for inter in (False, True):
+        r = fit(obs, obs.camera, body, scene=st.mesh(), config=cfg, progress=False, interaction=inter)
+        out = synthetic.pose(r.motion, body)
+        sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
+        j = out.joints.numpy()
+        scores[inter] = (foot_height_error(j, obs.joints), ground_penetration(sole, st.height))
+    assert scores[True][0] < scores[False][0]
+    assert scores[True][1] < 0.5 * scores[False][1]
+
+
+def test_bad_keypoints_raise(body, walk_obs):
+    cfg = FitConfig.default(iterations_scale=0.1)
+    with pytest.raises(MoconError, match="20 frames, expected 30"):
+        fit(walk_obs.keypoints[:20], walk_obs.camera, body, config=cfg, num_frames=30, progress=False)
+    zero = walk_obs.keypoints.copy()
+    zero[..., 2] = 0.0
+    with pytest.raises(MoconError, match="confidences are zero"):
+        fit(zero, walk_obs.camera, body, config=cfg, progress=False)
+    with pytest.raises(MoconError, match=r"\(T, 17, 3\)"):
+        fit(walk_obs.keypoints[:, :12], walk_obs.camera, body, config=cfg, progress=False)
+    nan = walk_obs.keypoints.copy()
+    nan[7, 3, 0] = np.nan
+    with pytest.raises(MoconError, match="frame 7"):
+        fit(nan, walk_obs.camera, body, config=cfg, progress=False)
+
+
+def test_cli_fit_writes_a_motion_and_nothing_on_bad_input(tmp_path, walk_obs, capsys):
+    kp_path = tmp_path / "kp.npz"
+    np.savez(kp_path, keypoints=walk_obs.keypoints, fps=30.0)
+    cam_path = tmp_path / "cam.json"
+    walk_obs.camera.save(cam_path)
+    out = tmp_path / "ref.npz"
+    args = ["fit", str(kp_path), "--camera", str(cam_path), "-o", str(out), "--quiet"]
+    assert main(args + ["--iterations-scale", "0.1", "--sdf-resolution", "32"]) == 0
+    m = Motion.load(out)
+    assert m.num_frames == 30 and m.fps == 30.0 and m.body_model == "free"
+
+    bad_cam = tmp_path / "bad_cam.json"
+    data = json.loads(cam_path.read_text())
+    del data["R"]
+    bad_cam.write_text(json.dumps(data))
+    out2 = tmp_path / "ref2.npz"
+    assert main(["fit", str(kp_path), "--camera", str(bad_cam), "-o", str(out2), "--quiet"]) == 2
+    assert "missing field(s) 'R'" in capsys.readouterr().err
+    assert main(args[:-3] + ["-o", str(out2), "--frames", "40", "--quiet"]) == 2
+    assert "expected 40" in capsys.readouterr().err
+    assert not out2.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".ref")]
