@@ -337,7 +337,7 @@ def _mjcf(ch: Character, terrain: Any, name: str) -> str:
         f'friction="{fr}" solref="{solref}" solimp="{solimp}" rgba="0.8 0.6 0.4 1"/>',
         "    </default>",
         '    <default class="terrain">',
-        f'      <geom contype="{TERRAIN_CONTYPE}" conaffinity="{TERRAIN_CONAFFINITY}" '
+        f'      <geom group="1" contype="{TERRAIN_CONTYPE}" conaffinity="{TERRAIN_CONAFFINITY}" '
         f'condim="{int(mj["condim"])}" friction="{fr}" solref="{solref}" solimp="{solimp}" '
         'rgba="0.5 0.5 0.55 1"/>',
         "    </default>",

@@ -103,7 +103,8 @@ class Heightfield:
         h = self.heights
         lo, hi = float(h.min()), float(h.max())
         span = max(hi - lo, 1e-6)
-        elev = (h - lo) / span
+        # MuJoCo's first elevation row lies at +y (checked with mj_ray): flip to our row order.
+        elev = ((h - lo) / span)[::-1]
         rows, cols = h.shape
         size = (self.size[0] / 2, self.size[1] / 2, span, self.base)
         return (
