@@ -19,7 +19,7 @@ wrist, neck, head top.
 Sequences: an ``img_path`` of the per-sequence form ``images/<seq>/Camera<cc>/<frame>.jpg`` (the form
 the authors' group uses for its sequence releases) gives the sequence and camera; frames are ordered by
 their number. A flat ``img_path`` (``images/<id>.jpg``) carries no sequence, so only ``sequences=None``
-(the whole split as one clip, ordered by image id) can be loaded from it.
+(``sequences='all'``: the whole split as one clip, ordered by image id) can be loaded from it.
 
 Not in the files, hence parameters: the frame rate (``fps``, default 30) and the world's up axis
 (``up="auto"``: the axis along which the SMPL head lies above the ankles is rotated onto +Z). The image
@@ -83,13 +83,17 @@ def _group(annots: dict, src: str) -> dict[tuple[int, int] | None, list[tuple[in
 
 def load_oh3d(
     root: str | os.PathLike[str],
-    sequences: Seq[int] | None = TEST_SEQUENCES,
+    sequences: Seq[int] | str | None = TEST_SEQUENCES,
     split: str = "testset",
     camera: int = 0,
     fps: float = DEFAULT_FPS,
     up: str = "auto",
 ) -> Iterator[Sequence]:
-    """Yield 3DOH50K sequences of ``split`` ("testset" or "trainset") seen by ``camera``."""
+    """Yield 3DOH50K sequences of ``split`` ("testset" or "trainset") seen by ``camera``.
+
+    ``sequences="all"`` (or None) loads every sequence of the split, or the whole split as one clip
+    in the flat layout.
+    """
     root = as_path(root)
     require_dir(root, "the 3DOH50K dataset folder (holding testset/annots.json)")
     path = root / split / "annots.json"
@@ -97,13 +101,13 @@ def load_oh3d(
     if not isinstance(annots, dict):
         raise MoconError(f"{path}: expected an object {{image_id: annotation}}")
     groups = _group(annots, str(path))
-    if sequences is None:
+    if sequences is None or sequences == "all":
         keys = [k for k in groups if k is None or k[1] == camera]
     else:
         if None in groups and len(groups) == 1:
             raise MoconError(
                 f"{path}: img_path has no sequence folders (images/<seq>/Camera<cc>/<frame>.jpg), so "
-                f"sequences {list(sequences)} cannot be selected; pass sequences=None for the whole split"
+                f"sequences {list(sequences)} cannot be selected; pass sequences='all' for the whole split"
             )
         keys = []
         for s in sequences:
