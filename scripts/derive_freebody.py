@@ -1,7 +1,7 @@
 """Derive FreeBody's linear shape space from the ``anny`` body model.
 
-Command (from the repository root; needs the ``derive`` extra, i.e. ``anny==0.6.2``; ~2 minutes on
-2 CPU cores, the first ``anny`` load builds its cache in ~/.cache/anny for ~1 minute more)::
+Command (from the repository root; needs the ``derive`` extra, i.e. ``anny==0.6.2``; ~70 s on
+2 CPU cores; the first ``anny`` load builds its cache in ~/.cache/anny for ~1 minute more)::
 
     .venv/bin/python scripts/derive_freebody.py
 

@@ -187,9 +187,6 @@ class SMPLBody(BodyModel):
             dom = torch.where(dom == a, torch.full_like(dom, b), dom)
         self._vertex_box = dom
 
-    def _cast(self, t: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
-        return t.to(dtype)
-
     def _check_shape(self, shape: torch.Tensor) -> torch.Tensor:
         shape = torch.as_tensor(shape)
         if shape.shape != (self.num_betas,):
