@@ -35,8 +35,8 @@ def load_dataset(
     """Yield the sequences of benchmark ``name`` under ``root``.
 
     ``sequences`` overrides the default test split: subjects for Human3.6M (e.g. ``["S9"]``), sequence
-    numbers for GPA and 3DOH, relative npz paths for AMASS. Other keyword options go to the loader
-    (e.g. ``fps``, ``cameras``, ``view``, ``body``).
+    numbers for GPA and 3DOH (``"all"`` for every 3DOH sequence), relative npz paths for AMASS. Other
+    keyword options go to the loader (e.g. ``fps``, ``cameras``, ``view``, ``body``).
     """
     key = ALIASES.get(name.lower(), name.lower())
     if key not in LOADERS:

@@ -23,7 +23,10 @@ their number. A flat ``img_path`` (``images/<id>.jpg``) carries no sequence, so 
 
 Not in the files, hence parameters: the frame rate (``fps``, default 30) and the world's up axis
 (``up="auto"``: the axis along which the SMPL head lies above the ankles is rotated onto +Z). The image
-size is the annotation's ``h_w`` when present, else twice the principal point.
+size is the annotation's ``h_w`` when present, else twice the principal point. The ground-truth
+``Motion`` (SMPL ``pose``, ``trans``, first frame's ``betas``) is carried into the Z-up world assuming
+``trans`` is in metres in the ``extri`` world (the root turns with the up rotation, ``trans`` so that the
+pelvis lands on the converted ``smpl_joints_3d`` pelvis); the file's ``scale`` field is not used.
 """
 
 from __future__ import annotations
