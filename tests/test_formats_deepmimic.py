@@ -113,7 +113,7 @@ def test_knee_and_elbow_axes():
 
 def test_load_resamples_and_validates(tmp_path):
     walk = dm.load_deepmimic("walk")
-    assert walk.num_frames == 39 and walk.fps == pytest.approx(30.0, rel=1e-3)
+    assert walk.num_frames == 39 and walk.fps == 30.0
     assert walk.trans[:, 2].min() > 0.7  # pelvis height, Z up
     fast = dm.load_deepmimic("walk", fps=60)
     assert fast.fps == 60 and fast.num_frames == 2 * 39 - 1

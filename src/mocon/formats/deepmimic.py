@@ -318,7 +318,8 @@ def load_deepmimic(
 
     Args:
         name: clip name (``walk``, ``humanoid3d_walk``, ...) or path to a clip file.
-        fps: output frame rate; default the clip's own (1 / its median row duration). Rows are placed
+        fps: output frame rate; default the clip's own (1 / its median row duration, snapped to a
+            whole number within 0.1 %: the files round durations to 0.03333 s). Rows are placed
             at their own time stamps and resampled (slerp) when ``fps`` is given or durations vary.
         rest: (24, 3) rest skeleton to retarget to (default :func:`rest_joints`); ``trans`` is relative
             to its pelvis.
@@ -328,6 +329,8 @@ def load_deepmimic(
     poses, trans = retarget_frames(clip.frames, rest)
     dur = clip.frames[:-1, 0] if clip.frames.shape[0] > 1 else np.array([1.0 / 30.0])
     own_fps = 1.0 / float(np.median(dur))
+    if abs(own_fps - round(own_fps)) < 1e-3 * own_fps:  # durations are rounded (0.03333 s): 30 fps
+        own_fps = float(round(own_fps))
     uniform = np.allclose(dur, 1.0 / own_fps, rtol=1e-3, atol=1e-6)
     out_fps = own_fps if fps is None else float(fps)
     if fps is not None and not (np.isfinite(out_fps) and out_fps > 0):
