@@ -153,7 +153,6 @@ def _derive_module():
 def test_accuracy_against_anny(body):
     """Held-out phenotypes (a seed the derivation did not use), at rest and in random poses: FreeBody
     (shape from the phenotype map) against anny posed with the same joint rotations."""
-    pytest.importorskip("anny")
     d = _derive_module()
     torch.set_num_threads(2)
     rig = d.AnnyRig()
