@@ -70,9 +70,9 @@ mujoco:
   iterations: 10            # the paper's PyBullet solver iterations
   ls_iterations: 10
   # Joint armature (kg m^2, added rotor inertia on every ball-joint DOF). The paper's links all have
-  # the same 0.001 kg m^2 inertia, so a light twist DOF (forearm, neck) driven by Kp 300 / Kd 30 at
-  # 240 Hz is beyond the explicit stability limit (kp dt^2 / I > 4); 0.01 keeps every DOF stable.
-  # bench/armature.py and tests/test_character.py show the divergence without it.
+  # the same 0.001 kg m^2 inertia, so light DOFs driven by the paper's Kp/Kd at 240 Hz diverge once
+  # the PD torques saturate (targets ~0.5 rad away): tests/test_character.py
+  # (test_armature_is_needed_at_240hz) blows up at 0 and stays below 60 rad/s at 0.01.
   armature: 0.01
   # Contacts. Restitution 0 = critically damped soft contact (dampratio 1, no bounce); time constant
   # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.

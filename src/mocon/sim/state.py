@@ -12,7 +12,8 @@ MuJoCo's ``qpos`` (75) holds the root position, the root quaternion (wxyz) and 1
 ``qvel`` (57) the root linear velocity (world), root angular velocity (*body* frame) and the joints'
 local angular velocities. The only non-identity maps are quaternion <-> axis-angle (angle taken in
 [0, pi]) and the root angular velocity's frame change ``w_world = R_root w_body``: both exact up to
-rounding, so state -> MuJoCo -> state reproduces the state to ~1e-15.
+rounding, so state -> MuJoCo -> state reproduces the state to ~1e-15 (for rotations given with
+angles in [0, pi]; a longer axis-angle comes back as the equivalent one in that range).
 
 Body-model pose. The character's bodies carry SMPL's joint frames (see :mod:`mocon.character.builder`),
 so its pose *is* the SMPL pose: ``poses[0]`` = root rotation, ``poses[MOVABLE_SMPL]`` = the 17 joint

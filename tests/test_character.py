@@ -1,0 +1,132 @@
+import copy
+
+import mujoco
+import numpy as np
+import pytest
+
+from mocon.body import load_body_model
+from mocon.body.skeleton import JOINT_NAMES, MOVABLE_JOINTS, PHYSICAL_JOINTS
+from mocon.character import build_character, character_config, correction_bounds
+from mocon.cli import main
+from mocon.sim import Simulator, compile_model
+
+
+@pytest.fixture(scope="module")
+def body():
+    return load_body_model("free")
+
+
+@pytest.fixture(scope="module")
+def char(body):
+    return build_character(body)
+
+
+def _config(**mujoco_overrides):
+    conf = copy.deepcopy(character_config())
+    conf["mujoco"].update(mujoco_overrides)
+    return conf
+
+
+def test_model_matches_the_paper_tables(char):
+    m = compile_model(char)
+    assert (m.nv, m.nq, m.nu) == (57, 75, 51)
+    assert float(m.body_mass.sum()) == pytest.approx(53.5, abs=1e-9)
+    joints = [m.joint(i).name for i in range(m.njnt)]
+    assert joints == ["root"] + [j.name for j in MOVABLE_JOINTS]  # MuJoCo order = 51-D target order
+    bodies = {m.body(i).name for i in range(m.nbody)}
+    assert {JOINT_NAMES[j.smpl] for j in PHYSICAL_JOINTS} | {"pelvis"} <= bodies
+    conf = character_config()
+    for i in range(m.nu):
+        joint = m.actuator(i).name.rsplit("_", 1)[0]
+        assert m.actuator_gainprm[i, 0] == conf["joints"][joint]["kp"]
+        assert -m.actuator_biasprm[i, 2] == conf["joints"][joint]["kd"]
+        assert m.actuator_forcerange[i, 1] == conf["joints"][joint]["force_limit"]
+    # rest pose stands on the floor: feet touch z = 0 without penetrating
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert d.ncon > 0 and min(d.contact[i].dist for i in range(d.ncon)) > -1e-9
+
+
+def test_shapes_change_bones_not_mass(body):
+    a = build_character(body, np.r_[1.0, np.zeros(body.num_betas - 1)])
+    b = build_character(body, np.r_[-1.0, 0.5, np.zeros(body.num_betas - 2)])
+    assert np.abs(a.bone_lengths() - b.bone_lengths()).max() > 0.01
+    for ch in (a, b):
+        assert float(compile_model(ch).body_mass.sum()) == pytest.approx(53.5, abs=1e-9)
+
+
+def test_correction_bounds_table():
+    b = correction_bounds()
+    assert b.shape == (51, 2) and (b[:, 0] <= b[:, 1]).all()
+    assert tuple(b[3]) == (-0.3, 1.57)  # left knee x
+
+
+def _stand(char, seconds=5.0):
+    """Hold the rest pose by PD; ankle-pitch targets follow the centre of mass at 30 Hz.
+
+    The paper's gains alone cannot hold the body up as an inverted pendulum (ankle and knee
+    stiffness in series, ~340 Nm/rad, is below m g h ~ 450 Nm/rad), so, like the sampler would, the
+    targets are corrected every frame: ankle pitch += 2 * lean + 0.3 * lean rate.
+    """
+    ankles = [3 * [j.name for j in MOVABLE_JOINTS].index(n) for n in ("left_ankle", "right_ankle")]
+    with Simulator(char) as sim:
+        s = sim.standing_state()
+        s[57 + 6 :] += np.random.default_rng(0).normal(scale=0.3, size=51)  # a push
+        fb = sim.frame(s, np.zeros((1, 51)))
+        heights = []
+        for _ in range(int(seconds * 30)):
+            com, cv = fb.com[0, 0], fb.com_vel[0, 0]
+            sup = fb.joints[0, 0][[7, 8, 10, 11]].mean(axis=0)
+            h = max(com[2] - sup[2], 0.1)
+            target = np.zeros(51)
+            target[ankles] = 2.0 * (sup[1] - com[1]) / h - 0.3 * cv[1] / h  # facing -Y
+            fb = sim.frame(fb.state[0, 0], target[None])
+            assert fb.valid.all()
+            heights.append(fb.state[0, 0, 2])
+        return np.array(heights)
+
+
+def test_stands_five_seconds_under_pd(char):
+    h = _stand(char)
+    assert h.min() > 0.9 * char.standing_height
+
+
+def test_falls_without_gains(body):
+    conf = copy.deepcopy(character_config())
+    for row in conf["joints"].values():
+        if row["kp"] is not None:
+            row["kp"] = row["kd"] = 0.0
+    h = _stand(build_character(body, config=conf), seconds=2.0)
+    assert h[-1] < 0.5 * build_character(body).standing_height
+
+
+def _max_speed_in_free_fall(ch, trials=(0, 1)) -> float:
+    """In the air (no contacts) step to random targets 0.5 rad away (PD torques saturate at the
+    force limits) for 1 s: the largest joint speed, inf when the simulation diverges."""
+    m = compile_model(ch)
+    worst = 0.0
+    for trial in trials:
+        d = mujoco.MjData(m)
+        d.qpos[2] = 30.0
+        d.ctrl[:] = np.random.default_rng(trial).uniform(-0.5, 0.5, m.nu)
+        for _ in range(240):
+            mujoco.mj_step(m, d)
+            worst = max(worst, float(np.abs(d.qvel[6:]).max()))
+            if not np.isfinite(worst) or worst > 1e4:
+                return np.inf
+    return worst
+
+
+def test_armature_is_needed_at_240hz(body):
+    """The paper's gains on its 0.001 kg m^2 links diverge at 240 Hz; joint armature 0.01 fixes it."""
+    assert _max_speed_in_free_fall(build_character(body, config=_config(armature=0.0))) == np.inf
+    assert _max_speed_in_free_fall(build_character(body, config=_config(armature=0.01))) < 60.0
+
+
+def test_cli_writes_a_loadable_model(tmp_path, capsys):
+    out = tmp_path / "char.xml"
+    assert main(["character", "--shape", "0.5,-1", "--body", "free", "-o", str(out)]) == 0
+    m = mujoco.MjModel.from_xml_path(str(out))
+    assert m.nv == 57 and float(m.body_mass.sum()) == pytest.approx(53.5)
+    assert "mass=53.5" in capsys.readouterr().out
+    assert main(["character", "--shape", "x", "-o", str(out)]) == 2

@@ -1,0 +1,82 @@
+import numpy as np
+import pytest
+
+from mocon.body import load_body_model
+from mocon.body.skeleton import END_EFFECTORS
+from mocon.character import build_character
+from mocon.sim import Simulator
+
+
+@pytest.fixture(scope="module")
+def sim():
+    with Simulator(build_character(load_body_model("free")), nthread=2) as s:
+        yield s
+
+
+def _starts(sim, k=2, seed=0):
+    rng = np.random.default_rng(seed)
+    s = np.repeat(sim.standing_state()[None], k, axis=0)
+    s[1:, 57 + 6 :] += rng.normal(scale=0.5, size=(k - 1, 51))
+    s[1:, 0] += 0.3
+    return s
+
+
+def test_rollout_is_bit_identical_to_serial_stepping(sim):
+    rng = np.random.default_rng(1)
+    starts = _starts(sim)
+    targets = rng.normal(scale=0.2, size=(2, 6, 51))
+    warm = rng.normal(size=(2, sim.model.nv))
+    for ws in (None, warm):
+        fb = sim.frame(starts, targets, warmstart=ws)
+        for k in range(2):
+            for n in (0, 5):
+                ref = sim.serial_frame(starts[k], targets[k, n], None if ws is None else ws[k])
+                nq = sim.model.nq
+                assert np.array_equal(fb.qpos[k, n], ref[1 : 1 + nq])
+                assert np.array_equal(fb.qvel[k, n], ref[1 + nq :])
+
+
+def test_thread_count_does_not_change_results(sim):
+    targets = np.random.default_rng(2).normal(scale=0.2, size=(2, 8, 51))
+    fb2 = sim.frame(_starts(sim), targets)
+    with Simulator(sim.character, nthread=0) as serial:
+        fb0 = serial.frame(_starts(sim), targets)
+    assert np.array_equal(fb0.state, fb2.state)
+
+
+def test_frame_batch_contents(sim):
+    starts = _starts(sim, k=3)
+    starts[2] = sim.standing_state()
+    starts[2, 2] += 1.0  # in the air, at rest
+    fb = sim.frame(starts, np.zeros((4, 51)))
+    assert fb.shape == (3, 4)
+    assert fb.state.shape == (3, 4, 114) and fb.joints.shape == (3, 4, 24, 3)
+    assert fb.joint_vel.shape == (3, 4, 24, 3) and fb.com.shape == fb.com_vel.shape == (3, 4, 3)
+    np.testing.assert_array_equal(fb.end_effectors, fb.joints[:, :, list(END_EFFECTORS)])
+    assert fb.valid.all()
+    assert fb.foot_contact[0].all() and not fb.foot_contact[2].any()
+    # falling freely for one frame: the centre of mass follows gravity
+    dt = sim.substeps * sim.dt
+    assert fb.com_vel[2, 0, 2] == pytest.approx(-9.81 * dt, rel=1e-6)
+    # the 24 joints sit on the 114-D state's root position
+    np.testing.assert_allclose(fb.joints[:, :, 0], fb.state[:, :, 0:3], atol=1e-15)
+
+
+def test_exploded_candidates_are_flagged(sim):
+    starts = _starts(sim, k=2)
+    starts[1, 57 + 6 :] = 1e3  # absurd joint speeds
+    targets = np.zeros((2, 3, 51))
+    targets[0, 1] = np.nan  # a broken target
+    fb = sim.frame(starts, targets)
+    assert fb.valid[0, 0] and fb.valid[0, 2]
+    assert not fb.valid[0, 1] and not fb.valid[1].any()
+    assert np.isfinite(fb.state).all() and np.isfinite(fb.joints).all()
+
+
+def test_bad_shapes_are_refused(sim):
+    from mocon.errors import MoconError
+
+    with pytest.raises(MoconError):
+        sim.frame(np.zeros((2, 100)), np.zeros((3, 51)))
+    with pytest.raises(MoconError):
+        sim.frame(_starts(sim), np.zeros((3, 50)))
