@@ -1,0 +1,121 @@
+"""The tracker's view of the simulator: :class:`mocon.sim.Simulator` behind the ``Dynamics`` protocol.
+
+Reference states. The 30 Hz reference becomes 114-D character states (:func:`mocon.sim.motion_states`);
+the velocities the losses compare with (L_dyn, L_ban) are central differences
+``(q_{t+1} - q_{t-1}) / 2 dt`` (the mean of the forward differences on both sides), which is the
+velocity *at* frame ``t``, what a candidate has at the end of its frame; frame 0 (the initial state of
+the character, supplement "Sampling details") keeps the forward difference, the last frame the
+backward one.
+
+Features of states (reference or simulated) come from the simulator's vectorised forward kinematics,
+so reference and candidates are measured on the same character: 24 joint positions and velocities,
+centre of mass and its velocity; COCO-17 keypoints (for L_reproj only) from the body model's forward
+pass of the state's body pose.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from mocon.body.skeleton import NUM_ACTUATED_DOF
+from mocon.control.losses import Features
+from mocon.control.tracker import Rollout
+from mocon.errors import MoconError
+from mocon.motion import Motion
+from mocon.sim import Simulator, motion_states, state_to_pose, states_to_motion
+from mocon.sim.state import Q_DIM
+
+
+def central_velocities(states: np.ndarray) -> np.ndarray:
+    """(T, 114) states with forward-difference velocities -> the same with central differences."""
+    out = states.copy()
+    if states.shape[0] >= 3:
+        fwd = states[:, Q_DIM:]
+        out[1:-1, Q_DIM:] = 0.5 * (fwd[:-2] + fwd[1:-1])
+    return out
+
+
+class MujocoDynamics:
+    """:class:`mocon.control.tracker.Dynamics` on a MuJoCo :class:`~mocon.sim.Simulator`."""
+
+    def __init__(self, simulator: Simulator, body: Any = None, keypoints: bool = False) -> None:
+        self.sim = simulator
+        self.character = simulator.character
+        self.body = body
+        self.want_keypoints = keypoints
+        if keypoints and body is None:
+            raise MoconError("keypoint features need the body model")
+        self.rollouts = 0  # candidates simulated so far
+
+    @classmethod
+    def create(
+        cls, body: Any, shape: Any = None, terrain: Any = None, nthread: int = 2, keypoints: bool = False
+    ) -> MujocoDynamics:
+        from mocon.character import build_character
+
+        character = build_character(body, shape)
+        return cls(Simulator(character, terrain, nthread=nthread), body=body, keypoints=keypoints)
+
+    def close(self) -> None:
+        self.sim.close()
+
+    # ----------------------------------------------------------------------------------- protocol
+    def reference_states(self, motion: Motion) -> np.ndarray:
+        rest_pelvis = self.character.rest_joints[0]
+        return central_velocities(motion_states(motion.poses, motion.trans, motion.fps, rest_pelvis))
+
+    def features(self, states: np.ndarray) -> Features:
+        s = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        qpos, qvel = self.sim.map.to_mujoco(s)
+        kin = self.sim.kin(qpos, qvel)
+        return self._features(s, kin["joints"], kin["joint_vel"], kin["com"], kin["com_vel"])
+
+    def _features(self, s, joints, joint_vel, com, com_vel) -> Features:
+        b = s.shape[0]
+        kp = self._keypoints(s) if self.want_keypoints else None
+        return Features(
+            rot=s[:, 3:Q_DIM].reshape(b, 18, 3),
+            ang_vel=s[:, Q_DIM + 3 :].reshape(b, 18, 3),
+            joints=joints,
+            joint_vel=joint_vel,
+            com=com,
+            com_vel=com_vel,
+            keypoints=kp,
+        )
+
+    def _keypoints(self, states: np.ndarray) -> np.ndarray:
+        import torch
+
+        poses, trans = state_to_pose(states, self.character.rest_joints[0])
+        shape = torch.as_tensor(np.asarray(self.character.shape, dtype=np.float64))
+        with torch.no_grad():
+            out = self.body(
+                torch.as_tensor(poses, dtype=torch.float64),
+                torch.as_tensor(trans, dtype=torch.float64),
+                shape,
+            )
+        return out.keypoints.numpy().astype(np.float64)
+
+    def rollout(self, states: np.ndarray, targets: np.ndarray) -> Rollout:
+        """(K, 114) start states, (K, m, 51) targets -> the K*m end results (state-major order)."""
+        k = states.shape[0]
+        targets = np.asarray(targets, dtype=np.float64).reshape(k, -1, NUM_ACTUATED_DOF)
+        fb = self.sim.frame(states, targets)
+        b = k * targets.shape[1]
+        self.rollouts += b
+        s = fb.state.reshape(b, -1)
+        feats = self._features(
+            s,
+            fb.joints.reshape(b, 24, 3),
+            fb.joint_vel.reshape(b, 24, 3),
+            fb.com.reshape(b, 3),
+            fb.com_vel.reshape(b, 3),
+        )
+        return Rollout(s, feats, fb.foot_contact.reshape(b, 2), ~fb.valid.reshape(b))
+
+    def to_motion(self, states: np.ndarray, like: Motion) -> Motion:
+        m = states_to_motion(states, self.character, like.fps)
+        m.gender = like.gender
+        return m

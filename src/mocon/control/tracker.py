@@ -1,0 +1,500 @@
+"""Sampling-based tracking of a reference motion with a beam of saved states (Liu et al. 2010, paper).
+
+Per 30 Hz frame ``t`` (paper, "Motion capture with neural motion control"; supplement "Sampling
+details"):
+
+1. each of the K saved start states ``s^k_{t-1}`` gets ``n = N / K`` corrections from the sampler (an
+   adaptive sampler runs several rounds), the target pose is ``q_bar = q~_t + dq`` (51-D axis-angle),
+   and all ``K n`` candidates are simulated in one batched rollout (8 PD substeps at 240 Hz);
+2. candidates are scored by ``L_sam`` (:mod:`mocon.control.losses`) against the reference frame, whose
+   velocities come from finite differences of the 30 Hz reference; rollouts that blew up are redrawn at
+   most ``max_resampling`` times; candidates that fell (root or head below a fraction of the reference
+   height, mean joint error above a threshold) or drifted (root far from the reference root) are
+   discarded;
+3. the K lowest-loss survivors become the next start states (each remembers its parent).
+
+When no candidate survives a frame, the search restarts ``restart_back`` frames earlier from the beam
+saved there, with fresh samples (at most ``max_restarts`` times); a trial that runs out of restarts has
+failed (supplement, "Success rate"). Several trials with different seeds give the success rate. The
+output of a trial is the trajectory of the best end state traced back through the parents, so it is
+one physically simulated motion (not a per-frame argmin, which would jump between branches).
+
+The simulator enters through :class:`Dynamics` and the sampler through
+:class:`mocon.control.samplers.Sampler`; the neural prior is such a sampler, handed in by the caller
+(``control`` never imports ``prior``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from mocon import config
+from mocon.body.skeleton import NUM_ACTUATED_DOF, NUM_KEYPOINTS
+from mocon.control.losses import TERMS, Features, loss_sam, loss_terms, weights_from
+from mocon.control.samplers import ReferenceFrame, Sampler
+from mocon.errors import MoconError
+from mocon.fileio import atomic_path
+from mocon.kinematic.camera import Camera
+from mocon.motion import Motion
+
+STATE_DIM = 114
+HEAD = 15  # SMPL head joint
+
+
+@dataclass
+class Rollout:
+    """Result of simulating B (start state, target) pairs for one sampling frame."""
+
+    states: np.ndarray  # (B, 114) end states
+    features: Features  # (B, ...) at the end of the frame
+    contacts: np.ndarray  # (B, 2) left/right foot on the ground
+    invalid: np.ndarray  # (B,) True where the rollout blew up
+
+
+class Dynamics(Protocol):
+    """What the tracker needs from a simulator backend (see :mod:`mocon.control.dynamics`)."""
+
+    def reference_states(self, motion: Motion) -> np.ndarray:
+        """(T, 114) character states of a motion (velocities by finite differences)."""
+
+    def features(self, states: np.ndarray) -> Features:
+        """Kinematic features (joints, CoM, velocities, keypoints) of (B, 114) states."""
+
+    def rollout(self, states: np.ndarray, targets: np.ndarray) -> Rollout:
+        """Simulate (K, 114) start states under (K, m, 51) PD targets for one sampling frame; the
+        K*m results in state-major order."""
+
+    def to_motion(self, states: np.ndarray, like: Motion) -> Motion:
+        """A Motion (body pose per frame) from (T, 114) states, shape/fps/body model from ``like``."""
+
+
+@dataclass
+class TrackSettings:
+    """Search settings; defaults from ``config/control.yaml``."""
+
+    num_samples: int = 1000  # N per frame, spread over the K start states
+    num_saved: int = 20  # K
+    max_resampling: int = 100
+    weights: dict[str, float] = field(default_factory=dict)
+    root_height_ratio: float = 0.6
+    head_height_ratio: float = 0.6
+    max_joint_error: float = 0.35
+    max_root_distance: float = 0.5
+    restart_back: int = 5
+    max_restarts: int = 10
+    sampling_hz: float = 30.0
+
+    @classmethod
+    def from_config(cls, **overrides: Any) -> TrackSettings:
+        c = config.load("control")
+        s = cls(
+            num_samples=int(c["num_samples"]),
+            num_saved=int(c["num_saved"]),
+            max_resampling=int(c["max_resampling"]),
+            weights=weights_from(c["weights"]),
+            root_height_ratio=float(c["fall"]["root_height_ratio"]),
+            head_height_ratio=float(c["fall"]["head_height_ratio"]),
+            max_joint_error=float(c["fall"]["max_joint_error"]),
+            max_root_distance=float(c["drift"]["max_root_distance"]),
+            restart_back=int(c["restart_back"]),
+            max_restarts=int(c["max_restarts"]),
+            sampling_hz=float(c["sampling_hz"]),
+        )
+        for k, v in overrides.items():
+            if v is None:
+                continue
+            if not hasattr(s, k):
+                raise MoconError(f"unknown tracking setting {k!r}")
+            setattr(s, k, v)
+        s.validate()
+        return s
+
+    def validate(self) -> None:
+        if self.num_saved < 1:
+            raise MoconError(f"K (saved states) must be >= 1, got {self.num_saved}")
+        if self.num_samples < self.num_saved:
+            raise MoconError(f"N (samples per frame) must be >= K={self.num_saved}, got {self.num_samples}")
+        if self.restart_back < 1 or self.max_restarts < 0:
+            raise MoconError("restart_back must be >= 1 and max_restarts >= 0")
+
+    @property
+    def per_state(self) -> int:
+        return max(1, int(round(self.num_samples / self.num_saved)))
+
+
+@dataclass
+class Keypoints2D:
+    """2D detections per frame of the reference: (T, 17, 2) pixels and (T, 17) confidences."""
+
+    xy: np.ndarray
+    conf: np.ndarray
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> Keypoints2D:
+        """An npz with ``keypoints`` (T, 17, 3: x, y, confidence), or (T, 17, 2) and ``confidence``."""
+        p = Path(path)
+        if not p.is_file():
+            raise MoconError(f"{p}: no such file")
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                data = {k: z[k] for k in z.files}
+        except (OSError, ValueError, EOFError) as exc:
+            raise MoconError(f"{p}: not a readable npz file ({exc})") from None
+        if "keypoints" not in data:
+            raise MoconError(f"{p}: missing field 'keypoints'")
+        kp = np.asarray(data["keypoints"], dtype=np.float64)
+        if kp.ndim != 3 or kp.shape[1] != NUM_KEYPOINTS or kp.shape[2] not in (2, 3):
+            raise MoconError(f"{p}: field 'keypoints' must be (T, 17, 3) or (T, 17, 2), got {kp.shape}")
+        if kp.shape[2] == 3:
+            return cls(kp[..., :2], kp[..., 2])
+        if "confidence" not in data:
+            return cls(kp, np.ones(kp.shape[:2]))
+        return cls(kp, np.asarray(data["confidence"], dtype=np.float64))
+
+    def resample(self, src_fps: float, fps: float, n_out: int) -> Keypoints2D:
+        """Linear interpolation in time (missing detections stay missing at their nearest frames)."""
+        t_src = np.arange(self.xy.shape[0]) / src_fps
+        t_out = np.arange(n_out) / fps
+        if self.xy.shape[0] == 1:
+            return Keypoints2D(np.repeat(self.xy, n_out, 0), np.repeat(self.conf, n_out, 0))
+        flat = self.xy.reshape(self.xy.shape[0], -1)
+        xy = np.stack([np.interp(t_out, t_src, flat[:, i]) for i in range(flat.shape[1])], axis=1)
+        conf = np.stack([np.interp(t_out, t_src, self.conf[:, i]) for i in range(NUM_KEYPOINTS)], axis=1)
+        return Keypoints2D(xy.reshape(n_out, NUM_KEYPOINTS, 2), conf)
+
+
+def prepare_reference(
+    motion: Motion, fps: float = 30.0, keypoints: Keypoints2D | None = None
+) -> tuple[Motion, Keypoints2D | None]:
+    """The reference at the sampling rate, checked; keypoints (one per reference frame) resampled alike."""
+    motion.validate()
+    if motion.num_frames < 2:
+        raise MoconError(f"{motion.source}: a reference needs at least 2 frames, got {motion.num_frames}")
+    if keypoints is not None:
+        if keypoints.xy.shape[0] != motion.num_frames:
+            raise MoconError(
+                f"keypoints have {keypoints.xy.shape[0]} frames but the reference {motion.source} has "
+                f"{motion.num_frames}: they must be one per reference frame"
+            )
+        if keypoints.conf.shape != keypoints.xy.shape[:2]:
+            raise MoconError(
+                f"keypoint confidences must be {keypoints.xy.shape[:2]}, got {keypoints.conf.shape}"
+            )
+    ref = motion if abs(motion.fps - fps) < 1e-9 else motion.resample(fps)
+    kp = None if keypoints is None else keypoints.resample(motion.fps, fps, ref.num_frames)
+    return ref, kp
+
+
+@dataclass
+class Beam:
+    """The K saved states after one frame, with what produced them."""
+
+    states: np.ndarray  # (K, 114)
+    parents: np.ndarray  # (K,) index into the previous frame's beam
+    corrections: np.ndarray  # (K, 51)
+    losses: np.ndarray  # (K,)
+    terms: np.ndarray  # (K, len(TERMS))
+    contacts: np.ndarray  # (K, 2)
+
+
+@dataclass
+class TrialResult:
+    success: bool
+    frames_done: int  # frames reached (the reference has T frames; success = T)
+    restarts: int
+    states: np.ndarray  # (F, 114) traced-back trajectory, frame 0 = the reference's first state
+    diagnostics: dict[str, np.ndarray]  # per frame: each term, loss, best_loss, contacts, ...
+    seed: int
+
+    @property
+    def mean_loss(self) -> float:
+        loss = self.diagnostics["loss"][1:]
+        return float(np.mean(loss)) if loss.size else 0.0
+
+
+@dataclass
+class TrackResult:
+    motion: Motion  # the physical motion of the best trial
+    best: TrialResult
+    trials: list[TrialResult]
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean([t.success for t in self.trials])) if self.trials else 0.0
+
+
+class Tracker:
+    """Tracks a reference motion through a :class:`Dynamics` backend with a :class:`Sampler`."""
+
+    def __init__(
+        self,
+        dynamics: Dynamics,
+        sampler: Sampler,
+        settings: TrackSettings | None = None,
+        camera: Camera | None = None,
+    ) -> None:
+        self.dyn = dynamics
+        self.sampler = sampler
+        self.settings = settings or TrackSettings.from_config()
+        if not self.settings.weights:
+            self.settings.weights = weights_from(config.load("control")["weights"])
+        self.camera = camera
+
+    # ----------------------------------------------------------------------------------- reference
+    def _setup(self, motion: Motion, keypoints: Keypoints2D | None) -> None:
+        if keypoints is not None and self.camera is None:
+            raise MoconError("2D keypoints need a camera (--camera CAMERA.json)")
+        self.ref, self.kp = prepare_reference(motion, self.settings.sampling_hz, keypoints)
+        self.ref_states = self.dyn.reference_states(self.ref)
+        if not np.isfinite(self.ref_states).all():
+            raise MoconError(f"{motion.source}: the reference gives non-finite character states")
+        self.ref_feat = self.dyn.features(self.ref_states)
+        self.num_frames = self.ref.num_frames
+
+    # -------------------------------------------------------------------------------------- scoring
+    def _score(self, t: int, roll: Rollout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(L_sam (B,), terms (B, T), failed (B,)) of candidates at frame t; inf where invalid/failed."""
+        s = self.settings
+        ref = self.ref_feat[t]
+        kp2 = conf = None
+        if self.kp is not None:
+            kp2, conf = self.kp.xy[t], self.kp.conf[t]
+        terms = loss_terms(roll.features, ref, kp2, conf, self.camera)
+        loss = loss_sam(terms, s.weights)
+        f = roll.features
+        root_ok = f.joints[:, 0, 2] >= s.root_height_ratio * ref.joints[0, 2]
+        head_ok = f.joints[:, HEAD, 2] >= s.head_height_ratio * ref.joints[HEAD, 2]
+        err = np.linalg.norm(f.joints - ref.joints[None], axis=-1).mean(axis=1)
+        drift = np.linalg.norm(f.joints[:, 0, :2] - ref.joints[None, 0, :2], axis=-1)
+        failed = ~(root_ok & head_ok & (err <= s.max_joint_error) & (drift <= s.max_root_distance))
+        bad = roll.invalid | ~np.isfinite(loss)
+        loss = np.where(bad | failed, np.inf, loss)
+        return loss, np.stack([terms[k] for k in TERMS], axis=1), failed & ~bad
+
+    def _simulate(self, states: np.ndarray, corr: np.ndarray, t: int) -> Rollout:
+        return self.dyn.rollout(states, self.ref_states[t, 6:57][None, None] + corr)
+
+    def step(self, beam: Beam, t: int, rng: np.random.Generator, first: bool = False) -> Beam | None:
+        """Search frame ``t`` from the saved ``beam``; the next beam, or None when every candidate failed."""
+        s = self.settings
+        kb = beam.states.shape[0]
+        ref = ReferenceFrame(
+            index=t,
+            pose=self.ref_states[t, 6:57],
+            state=self.ref_states[t],
+            previous=None if first else beam.corrections,
+        )
+        pool: list[tuple[np.ndarray, ...]] = []
+        for _ in range(self.sampler.rounds):
+            corr = self.sampler.propose(beam.states, ref, s.per_state, rng)
+            k, m, _ = corr.shape
+            if k != kb:
+                raise MoconError(f"sampler {self.sampler.name!r} returned {k} start states, expected {kb}")
+            roll = self._simulate(beam.states, corr, t)
+            loss, terms, _ = self._score(t, roll)
+            loss, terms = loss.reshape(k, m), terms.reshape(k, m, -1)
+            # redraw candidates whose rollout blew up (pycma-style rejection sampling)
+            for _ in range(s.max_resampling):
+                inv = roll.invalid.reshape(k, m)
+                if not inv.any():
+                    break
+                ki, mi = np.nonzero(inv)
+                fresh = self.sampler.redraw(ki, rng)
+                corr = corr.copy()
+                corr[ki, mi] = fresh
+                sub = self.dyn.rollout(beam.states[ki], (self.ref_states[t, 6:57][None] + fresh)[:, None])
+                sl, st, _ = self._score(t, sub)
+                flat = ki * m + mi
+                roll = _merge(roll, sub, flat)
+                loss[ki, mi], terms[ki, mi] = sl, st
+            self.sampler.observe(corr, loss)
+            parents = np.repeat(np.arange(k), m)
+            pool.append((loss.reshape(-1), terms.reshape(k * m, -1), corr.reshape(k * m, -1), parents, roll))
+        loss = np.concatenate([p[0] for p in pool])
+        ok = np.isfinite(loss)
+        if not ok.any():
+            return None
+        order = np.argsort(loss, kind="stable")[: min(s.num_saved, int(ok.sum()))]
+        states = np.concatenate([p[4].states for p in pool])
+        contacts = np.concatenate([p[4].contacts for p in pool])
+        terms = np.concatenate([p[1] for p in pool])
+        corr = np.concatenate([p[2] for p in pool])
+        parents = np.concatenate([p[3] for p in pool])
+        # keep K states: with fewer survivors, the best ones are repeated
+        order = np.resize(order, s.num_saved)
+        return Beam(states[order], parents[order], corr[order], loss[order], terms[order], contacts[order])
+
+    # ------------------------------------------------------------------------------------- a trial
+    def initial_beam(self) -> Beam:
+        k = self.settings.num_saved
+        return Beam(
+            states=np.repeat(self.ref_states[:1], k, axis=0),
+            parents=np.zeros(k, dtype=int),
+            corrections=np.zeros((k, NUM_ACTUATED_DOF)),
+            losses=np.zeros(k),
+            terms=np.zeros((k, len(TERMS))),
+            contacts=np.zeros((k, 2), dtype=bool),
+        )
+
+    def run_trial(
+        self,
+        seed: int,
+        progress: Callable[[int, int], None] | None = None,
+        checkpoint: Callable[[TrialState], None] | None = None,
+        resume: TrialState | None = None,
+    ) -> TrialResult:
+        """One trial from frame 0 (or from ``resume``), restarting on failure; the traced-back result."""
+        s = self.settings
+        st = resume or TrialState(
+            seed=seed,
+            beams=[self.initial_beam()],
+            restarts=0,
+            rng=np.random.default_rng(seed).bit_generator.state,
+        )
+        rng = np.random.default_rng()
+        rng.bit_generator.state = st.rng
+        self.sampler.reset()
+        t = len(st.beams)
+        failed = False
+        while t < self.num_frames:
+            nxt = self.step(st.beams[-1], t, rng, first=(t == 1))
+            if nxt is None:
+                if st.restarts >= s.max_restarts:
+                    failed = True
+                    break
+                st.restarts += 1
+                back = max(1, t - s.restart_back)
+                del st.beams[back:]
+                self.sampler.reset()
+                t = back
+                if progress:
+                    progress(t, self.num_frames)
+                continue
+            st.beams.append(nxt)
+            t += 1
+            st.rng = rng.bit_generator.state
+            if progress:
+                progress(t, self.num_frames)
+            if checkpoint:
+                checkpoint(st)
+        st.rng = rng.bit_generator.state
+        return self._trace(st, success=not failed)
+
+    def _trace(self, st: TrialState, success: bool) -> TrialResult:
+        beams = st.beams
+        f = len(beams)
+        idx = int(np.argmin(beams[-1].losses))
+        path = np.empty(f, dtype=int)
+        for t in range(f - 1, -1, -1):
+            path[t] = idx
+            idx = int(beams[t].parents[idx])
+        states = np.stack([beams[t].states[path[t]] for t in range(f)])
+        diag: dict[str, np.ndarray] = {
+            "frame": np.arange(f),
+            "loss": np.array([beams[t].losses[path[t]] for t in range(f)]),
+            "best_loss": np.array([beams[t].losses.min() for t in range(f)]),
+        }
+        terms = np.stack([beams[t].terms[path[t]] for t in range(f)])
+        for i, name in enumerate(TERMS):
+            diag[f"L_{name}"] = terms[:, i]
+        contacts = np.stack([beams[t].contacts[path[t]] for t in range(f)])
+        diag["contact_left"], diag["contact_right"] = contacts[:, 0], contacts[:, 1]
+        diag["correction_norm"] = np.array([np.linalg.norm(beams[t].corrections[path[t]]) for t in range(f)])
+        return TrialResult(success, f, st.restarts, states, diag, st.seed)
+
+    def track(
+        self,
+        motion: Motion,
+        keypoints: Keypoints2D | None = None,
+        trials: int = 1,
+        seed: int = 0,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> TrackResult:
+        """Track ``motion`` in ``trials`` independent trials; the best successful one is the output."""
+        self._setup(motion, keypoints)
+        results = [self.run_trial(seed + i, progress) for i in range(trials)]
+        return self.finish(results)
+
+    def finish(self, results: list[TrialResult]) -> TrackResult:
+        best = min(results, key=lambda r: (not r.success, -r.frames_done, r.mean_loss))
+        out = self.dyn.to_motion(best.states, self.ref)
+        out.contacts = np.stack([best.diagnostics["contact_left"], best.diagnostics["contact_right"]], 1)
+        out.source = f"tracked:{self.ref.source}"
+        return TrackResult(out, best, results)
+
+
+@dataclass
+class TrialState:
+    """A trial in progress: the beams of the frames done, the restarts used and the generator state."""
+
+    seed: int
+    beams: list[Beam]
+    restarts: int
+    rng: dict[str, Any]
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Atomically write the state (npz; the generator state as JSON text)."""
+        arrays: dict[str, np.ndarray] = {
+            "seed": np.array(self.seed),
+            "restarts": np.array(self.restarts),
+            "rng": np.array(json.dumps(self.rng)),
+        }
+        for name in ("states", "parents", "corrections", "losses", "terms", "contacts"):
+            arrays[name] = np.stack([getattr(b, name) for b in self.beams])
+        with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, **arrays)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> TrialState:
+        with np.load(path, allow_pickle=False) as z:
+            d = {k: z[k] for k in z.files}
+        beams = [
+            Beam(*(d[n][i] for n in ("states", "parents", "corrections", "losses", "terms", "contacts")))
+            for i in range(d["states"].shape[0])
+        ]
+        return cls(int(d["seed"]), beams, int(d["restarts"]), json.loads(str(d["rng"])))
+
+
+def _merge(roll: Rollout, sub: Rollout, idx: np.ndarray) -> Rollout:
+    """``roll`` with candidates ``idx`` replaced by ``sub``'s."""
+    states = roll.states.copy()
+    states[idx] = sub.states
+    contacts = roll.contacts.copy()
+    contacts[idx] = sub.contacts
+    invalid = roll.invalid.copy()
+    invalid[idx] = sub.invalid
+    f = roll.features
+    parts = {}
+    for name in ("rot", "ang_vel", "joints", "joint_vel", "com", "com_vel", "keypoints"):
+        a = getattr(f, name)
+        if a is None:
+            parts[name] = None
+            continue
+        a = a.copy()
+        a[idx] = getattr(sub.features, name)
+        parts[name] = a
+    return Rollout(states, Features(**parts), contacts, invalid)
+
+
+def save_diagnostics(result: TrialResult, directory: str | os.PathLike[str]) -> None:
+    """Per-frame diagnostics of a trial as ``diagnostics.npz`` and ``diagnostics.csv`` (atomic)."""
+    d = Path(directory)
+    with atomic_path(d / "diagnostics.npz") as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **result.diagnostics)
+    keys = list(result.diagnostics)
+    lines = [",".join(keys)]
+    for i in range(len(result.diagnostics["frame"])):
+        row = []
+        for k in keys:
+            v = result.diagnostics[k][i]
+            row.append(str(int(v)) if v.dtype.kind in "biu" else f"{float(v):.6g}")
+        lines.append(",".join(row))
+    with atomic_path(d / "diagnostics.csv") as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
