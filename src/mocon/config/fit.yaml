@@ -25,6 +25,14 @@ prior:
   # smooth weight multiplies sum_t ||second difference||^2 of the body axis-angles, the global
   # rotation vector and the translation times trans_scale (1/m: 10 puts 0.1 m on a par with 1 rad).
   trans_scale: 10.0
+  # Multiplies every stage's pose_prior weight: the table's weights were tuned for a 32-D motion-VAE
+  # latent; on 69 raw axis-angles the problem is under-determined (34 observations per frame) and the
+  # late stages over-fit pixel noise with the table's weights alone (measured: experiments/fit_synthetic.py).
+  pose_prior_scale: 1.0
+  # Multiplies every stage's shape_prior weight. With the table's 100..5 against squared-pixel data,
+  # FreeBody's shape drifts (limb proportions absorb 2D error; walk, 3x iterations: MPJPE 167 mm with
+  # 1, 46 mm with 1000), so the shape is held near the mean unless the data insist.
+  shape_prior_scale: 1000.0
 
 interaction:
   # Geman-McClure rho(d) = d^2 / (d^2 + sigma^2) on the scene SDF at the sole points (metres).

@@ -79,6 +79,8 @@ class FitConfig:
     gmof_sigma_px: float = 100.0
     min_confidence: float = 0.05
     trans_scale: float = 10.0
+    pose_prior_scale: float = 1.0
+    shape_prior_scale: float = 1.0
     sigma: float = 0.05
     lowest_point_per_foot: bool = True
     sdf_resolution: int = 256
@@ -394,8 +396,8 @@ class _Problem:
         terms = self.terms(stage)
         weights = {
             "data": stage.data,
-            "pose_prior": stage.pose_prior,
-            "shape_prior": stage.shape_prior,
+            "pose_prior": stage.pose_prior * self.cfg.pose_prior_scale,
+            "shape_prior": stage.shape_prior * self.cfg.shape_prior_scale,
             "smooth": stage.smooth,
             "interaction": stage.interaction,
         }

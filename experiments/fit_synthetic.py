@@ -1,0 +1,72 @@
+"""MPJPE / PA-MPJPE of the kinematic fit (and of its initialisation) on synthetic views of DeepMimic clips.
+
+Each clip is retargeted onto FreeBody, put on the ground, seen by a virtual camera 4.5 m away with
+Gaussian pixel noise and random drop-outs, and fitted with the shipped 4-stage configuration (ground
+plane interaction term in stage 4). Prints one line per clip and the mean.
+
+    python experiments/fit_synthetic.py --clips walk run jump --frames 45 --noise 2 --iterations-scale 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from mocon.body import load_body_model
+from mocon.eval.metrics import foot_height_error, mpjpe, pa_mpjpe
+from mocon.formats.deepmimic import load_deepmimic
+from mocon.kinematic import synthetic
+from mocon.kinematic.fit import FitConfig, fit
+from mocon.kinematic.scene import plane_mesh
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--clips", nargs="+", default=["walk", "run", "jump"])
+    ap.add_argument("--frames", type=int, default=45)
+    ap.add_argument("--noise", type=float, default=2.0, help="pixel noise std")
+    ap.add_argument("--dropout", type=float, default=0.05)
+    ap.add_argument("--iterations-scale", type=float, default=1.0)
+    ap.add_argument("--sdf-resolution", type=int, default=128)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--no-scene", action="store_true", help="no ground-plane interaction term")
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    body = load_body_model("free")
+    cfg = FitConfig.default(iterations_scale=args.iterations_scale, sdf_resolution=args.sdf_resolution)
+    rows = []
+    for name in args.clips:
+        m = load_deepmimic(name, fps=30.0).slice(0, args.frames)
+        m = synthetic.place_on_ground(m, body)
+        obs = synthetic.observe(m, body, noise_px=args.noise, dropout=args.dropout, seed=0)
+        t = time.perf_counter()
+        res = fit(
+            obs,
+            obs.camera,
+            body,
+            scene=None if args.no_scene else plane_mesh(0.0),
+            config=cfg,
+            progress=False,
+        )
+        dt = time.perf_counter() - t
+        ji = synthetic.pose(res.init, body).joints.numpy()
+        jf = synthetic.pose(res.motion, body).joints.numpy()
+        gt = obs.joints
+        row = (mpjpe(ji, gt), pa_mpjpe(ji, gt), mpjpe(jf, gt), pa_mpjpe(jf, gt), foot_height_error(jf, gt))
+        rows.append(row)
+        print(
+            f"{name:>10s} T={m.num_frames}: init MPJPE {row[0]:6.1f} PA {row[1]:6.1f} | "
+            f"fit MPJPE {row[2]:6.1f} PA {row[3]:6.1f} e_fz {row[4]:5.1f} mm ({dt:.1f} s)"
+        )
+    mean = np.mean(rows, axis=0)
+    print(
+        f"{'mean':>10s}: init MPJPE {mean[0]:6.1f} PA {mean[1]:6.1f} | fit MPJPE {mean[2]:6.1f} "
+        f"PA {mean[3]:6.1f} e_fz {mean[4]:5.1f} mm"
+    )
+
+
+if __name__ == "__main__":
+    main()
