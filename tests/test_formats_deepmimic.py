@@ -130,3 +130,20 @@ def test_load_resamples_and_validates(tmp_path):
     bad.write_text('{"Loop": "wrap", "Frames": [[0.03' + ", 0" * 42 + "]]}")
     with pytest.raises(MoconError, match=r"bad.txt: field 'Frames' frame 0 must have 44 numbers, got 43"):
         dm.read_clip(bad)
+
+
+def test_smpl_directions_skeleton_error_is_rest_geometry_only():
+    """With SMPL's T-pose bone directions (FreeBody's mean rest) and DeepMimic's bone lengths, the
+    remaining error is the two skeletons' rigid shape difference: constant over time, a few cm."""
+    from mocon.body.free import FreeBody
+
+    rest = dm.smpl_direction_rest(FreeBody().rest_joints(torch.zeros(10)).numpy())
+    clip = dm.read_clip("cartwheel")
+    pos, _ = dm.clip_forward_kinematics(clip.frames)
+    poses, trans = dm.retarget_frames(clip.frames, rest)
+    joints, _ = forward_kinematics(torch.tensor(poses), torch.tensor(trans), torch.tensor(rest))
+    smpl = [JOINT_INDEX[k] for k in dm.MATCHED_JOINTS]
+    links = [dm.DM_LINKS.index(v) for v in dm.MATCHED_JOINTS.values()]
+    err_mm = 1000 * np.linalg.norm(joints.numpy()[:, smpl] - pos[:, links] @ Y_UP_TO_Z_UP.T, axis=-1)
+    assert err_mm.mean() < 30.0 and err_mm.max() < 60.0
+    assert err_mm.std(axis=0).max() < 0.5  # no pose-dependent error: the motion itself is reproduced

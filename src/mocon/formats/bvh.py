@@ -260,7 +260,9 @@ def read_bvh(
             body = Rotation.from_rotvec([0.0, yaw, 0.0]).as_matrix()
     src_points = np.full((NUM_JOINTS, 3), np.nan)
     seg = np.full((frames, NUM_JOINTS, 3, 3), np.nan)
+    seg_id = np.full(NUM_JOINTS, -1)
     for j, i in smpl_of.items():
+        seg_id[j] = i
         src_points[j] = body.T @ (rest_src[i] - rest_src[smpl_of[0]])
         seg[:, j] = w @ world[i] @ body
     target = _default_rest(src_points) if rest is None else np.asarray(rest, dtype=np.float64)
@@ -271,7 +273,7 @@ def read_bvh(
         root_pos if pelvis == 0 else _joint_world_positions(world, offsets, parent, root_pos)[pelvis]
     )
     root_world = pelvis_file @ w.T
-    poses, trans = retarget(seg, src_points, root_world, target)
+    poses, trans = retarget(seg, src_points, root_world, target, seg_id)
     motion = Motion(
         poses=poses,
         trans=trans,

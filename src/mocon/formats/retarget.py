@@ -10,16 +10,18 @@ Conventions (shared by every importer):
   points ``B^T p``. An upright person facing -Y in the Z-up world thus has root orientation
   ``R_x(+90 deg)``; facing +X, ``R_z(+90 deg) R_x(+90 deg)``.
 * Rest poses differ (a source may have arms down where SMPL's zero pose is a T-pose). For every SMPL
-  joint ``j`` with primary child ``c`` a constant *rest offset* ``A_j`` is the smallest rotation that
-  turns the target's rest bone ``r_c - r_j`` onto the source's rest bone ``s_c - s_j``; then
+  joint ``j`` a constant *rest offset* ``A_j`` turns the target's rest bones out of ``j`` onto the
+  source's: the rotation of least angle taking ``r_c - r_j`` onto ``s_c - s_j`` for one child ``c``,
+  the least-squares (Kabsch) rotation for several (pelvis: hips and spine; a rigid group of joints
+  carried by one source link fits its exits together, :func:`rest_offsets`); then
 
       G_j = S_j A_j            (world orientation of SMPL joint j)
       R_j = G_{p(j)}^T G_j     (its local rotation, what a Motion stores)
 
   where ``S_j`` is the normalised world rotation of the source link that carries joint ``j``'s segment.
-  Every bone then points where the source's bone points: ``G_j (r_c - r_j) || S_j (s_c - s_j)``.
-  Where source and target rest poses agree ``A = I`` and the local rotation is the source's, conjugated
-  into SMPL's frame. The root keeps ``A_0 = I`` (its frame is fixed by ``B``); a joint whose bone
+  Every bone then points where the source's bone points: ``G_j (r_c - r_j) || S_j (s_c - s_j)``
+  (exactly for one child, in the least-squares sense for several). Where source and target rest poses
+  agree ``A = I`` and the local rotation is the source's, conjugated into SMPL's frame; a joint whose bone
   direction is unknown on either side (leaves such as the hands) inherits its parent's offset; a joint
   the source does not drive (``S_j`` all NaN) follows its parent (local rotation identity).
 * Translation: ``trans = root_world - r_0`` (the forward kinematics places the pelvis at ``r_0 + trans``).
@@ -33,11 +35,6 @@ from scipy.spatial.transform import Rotation
 from mocon.body.skeleton import NUM_JOINTS, PARENTS, children
 
 Y_UP_TO_Z_UP = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # R_x(+90 deg)
-
-# The child whose bone fixes each joint's rest offset (spine3 has neck and both collars: neck).
-PRIMARY_CHILD: tuple[int | None, ...] = tuple(
-    (12 if j == 9 else (children(j)[0] if children(j) else None)) for j in range(NUM_JOINTS)
-)
 
 
 def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -55,24 +52,57 @@ def min_rotation(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return Rotation.from_rotvec(axis / s * np.arctan2(s, c)).as_matrix()
 
 
-def rest_offsets(target_rest: np.ndarray, source_rest: np.ndarray) -> np.ndarray:
-    """(24, 3, 3) rest offsets ``A_j`` (see the module docstring). NaN source points mean unknown."""
-    offsets = np.empty((NUM_JOINTS, 3, 3))
-    offsets[0] = np.eye(3)
+def _kabsch(t: np.ndarray, s: np.ndarray) -> np.ndarray | None:
+    """Rotation R minimising sum |R t_i - s_i|^2 over rows; None when the rows are (near) collinear."""
+    u, sv, vt = np.linalg.svd(s.T @ t)
+    if sv[1] < 1e-9 * max(sv[0], 1e-12):
+        return None
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ np.diag([1.0, 1.0, d]) @ vt
+
+
+def rest_offsets(
+    target_rest: np.ndarray, source_rest: np.ndarray, segment_id: np.ndarray | None = None
+) -> np.ndarray:
+    """(24, 3, 3) rest offsets ``A_j`` (see the module docstring). NaN source points mean unknown.
+
+    Joints carried by the same source link (``segment_id``; e.g. pelvis, spine1, spine2 on
+    DeepMimic's root) form one rigid group sharing one offset, fitted (Kabsch, least squares) so that
+    the rest vectors from the group's first joint to the joints just outside it (or, for an end group,
+    to its other joints) point as the source's do; with a single vector, the rotation of least angle.
+    """
+    seg = np.arange(NUM_JOINTS) if segment_id is None else np.asarray(segment_id)
+    head = list(range(NUM_JOINTS))
     for j in range(1, NUM_JOINTS):
-        offsets[j] = offsets[PARENTS[j]]
-        c = PRIMARY_CHILD[j]
-        if c is None:
+        if seg[j] >= 0 and seg[j] == seg[PARENTS[j]]:
+            head[j] = head[PARENTS[j]]
+    offsets = np.empty((NUM_JOINTS, 3, 3))
+    for j in range(NUM_JOINTS):
+        if head[j] != j:
+            offsets[j] = offsets[head[j]]
             continue
-        d_t = target_rest[c] - target_rest[j]
-        d_s = source_rest[c] - source_rest[j]
-        if np.isfinite(d_s).all() and np.linalg.norm(d_s) > 1e-6 and np.linalg.norm(d_t) > 1e-6:
-            offsets[j] = min_rotation(d_t, d_s)
+        offsets[j] = offsets[PARENTS[j]] if j else np.eye(3)
+        members = [k for k in range(NUM_JOINTS) if head[k] == j]
+        ends = [c for k in members for c in children(k) if head[c] != j] or [k for k in members if k != j]
+        vec_t, vec_s = [], []
+        for e in ends:
+            d_t, d_s = target_rest[e] - target_rest[j], source_rest[e] - source_rest[j]
+            if np.isfinite(d_s).all() and np.linalg.norm(d_s) > 1e-6 and np.linalg.norm(d_t) > 1e-6:
+                vec_t.append(d_t)
+                vec_s.append(d_s)
+        if not vec_t:
+            continue
+        fit = _kabsch(np.array(vec_t), np.array(vec_s)) if len(vec_t) > 1 else None
+        offsets[j] = fit if fit is not None else min_rotation(vec_t[0], vec_s[0])
     return offsets
 
 
 def retarget(
-    segment_rot: np.ndarray, source_rest: np.ndarray, root_pos: np.ndarray, target_rest: np.ndarray
+    segment_rot: np.ndarray,
+    source_rest: np.ndarray,
+    root_pos: np.ndarray,
+    target_rest: np.ndarray,
+    segment_id: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Local SMPL axis-angles and translation that reproduce a source motion's bone directions.
 
@@ -83,11 +113,13 @@ def retarget(
             (NaN where the source has no such point).
         root_pos: (T, 3) world position of the source's root (the SMPL pelvis).
         target_rest: (24, 3) rest joints of the skeleton the motion is retargeted to.
+        segment_id: (24,) which source link carries each joint (joints sharing one are fitted as one
+            rigid group, see :func:`rest_offsets`); default each joint its own.
     Returns:
         poses (T, 24, 3) axis-angle and trans (T, 3).
     """
     t = segment_rot.shape[0]
-    offsets = rest_offsets(target_rest, source_rest)
+    offsets = rest_offsets(target_rest, source_rest, segment_id)
     world = np.empty((t, NUM_JOINTS, 3, 3))
     local = np.empty((t, NUM_JOINTS, 3, 3))
     for j in range(NUM_JOINTS):
