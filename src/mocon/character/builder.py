@@ -33,7 +33,12 @@ its velocity as ``gear . w`` with ``w`` the joint's local angular velocity, so e
 ``tau_k = clamp(Kp (target_k - r_k) - Kd w_k, -F, F)`` about axis ``k``, recomputed by MuJoCo at every
 240 Hz step (``ctrl`` = the 51-D axis-angle target). This keeps the state exactly the paper's
 axis-angle (quaternion <-> axis-angle is exact, no Euler gimbal lock as with 3 hinges per joint). The
-force limit is applied per axis (a box), where PyBullet-style code may clamp the norm.
+force limit is applied per axis (a box), where PyBullet-style code may clamp the norm. Integration is
+``implicitfast`` (the Kd term implicit) with joint armature from the config (0.01 kg m^2: the paper's
+0.001 kg m^2 links diverge at 240 Hz without it once the torques saturate, see tests/test_character.py).
+Standing still needs control: PD to a fixed pose cannot hold the body up (ankle and knee stiffness in
+series, ~340 Nm/rad, is below m g h ~ 450 Nm/rad of the inverted pendulum), which is the sampler's job;
+the stand test closes a centre-of-mass feedback on the ankle targets at 30 Hz.
 
 Contacts. Friction 0.9 sliding, 0.3 rolling (``condim`` 6); restitution 0 is a critically damped soft
 contact (``solref`` = time constant, damping ratio 1). Self-collisions are off, as in PyBullet's
