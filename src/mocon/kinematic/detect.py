@@ -299,7 +299,9 @@ def detect(
                 size = (w, h)
             elif size != (w, h):
                 where = names[i] if names is not None else f"{src} frame {i}"
-                raise MoconError(f"{where}: image size {w}x{h} differs from the first frame's {size[0]}x{size[1]}")
+                raise MoconError(
+                    f"{where}: image size {w}x{h} differs from the first frame's {size[0]}x{size[1]}"
+                )
             kp = detector(rgb)
             rows.append(kp if kp is not None else np.zeros((NUM_KEYPOINTS, 3)))
             if on_frame is not None:
