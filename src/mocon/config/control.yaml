@@ -23,9 +23,10 @@ weights:
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").
 samplers:
   uniform:                # Liu et al. 2010: uniform in a box; the box is the bounds scaled by `scale`
+    scale: 0.5
+  gaussian:               # fixed Gaussian, sigma = scale * half bound width, clipped to the bounds
     scale: 0.1
-  gaussian:               # fixed isotropic-per-joint Gaussian, sigma = scale * half bound width, clipped
-    scale: 0.05
+    follow: true          # centred on the correction that produced the start state (random walk)
   cmaes:                  # Liu et al. 2015 / paper: (mu_w, lambda)-CMA-ES per frame and start state
     popsize: 6
     generations: 30

@@ -25,6 +25,7 @@ times per round. Every candidate of every round competes for the K saved states 
   redrawn from the current distribution (pycma's rejection sampling) at most ``max_resampling`` times
   and otherwise told a penalty above the worst valid loss. With ``warm_start`` the next frame's mean
   starts at the correction that produced the start state.
+* :class:`ZeroSampler`: no correction (pure PD to the reference), the baseline.
 * The neural distribution prior (``mocon.prior``) implements the same interface and is handed in.
 """
 
@@ -126,15 +127,34 @@ class UniformSampler(_BoxSampler):
 
 
 class GaussianSampler(_BoxSampler):
-    """A fixed Gaussian ``dq ~ N(0, diag(sigma^2))``, ``sigma = scale * (upper - lower) / 2``, clipped."""
+    """A fixed Gaussian ``dq ~ N(mu, diag(sigma^2))``, ``sigma = scale * (upper - lower) / 2``, clipped.
+
+    ``mu = 0``, or with ``follow`` the correction that produced the start state (a random walk of the
+    corrections along the beam: a PD lead needed over several frames, e.g. for a fast swing, persists).
+    """
 
     name = "gaussian"
+
+    def __init__(self, scale: float, bounds=None, follow: bool = False) -> None:
+        super().__init__(scale, bounds)
+        self.follow = bool(follow)
+        self._mean: np.ndarray | None = None
 
     def propose(self, states, reference, n, rng):
         self._remember(reference)
         k = states.shape[0]
         sigma = self.scale * 0.5 * (self.upper - self.lower)
-        return np.clip(rng.normal(size=(k, n, NUM_ACTUATED_DOF)) * sigma, self.lower, self.upper)
+        mean = np.zeros((k, 1, NUM_ACTUATED_DOF))
+        if self.follow and reference.previous is not None and len(reference.previous) == k:
+            mean = np.asarray(reference.previous, dtype=np.float64)[:, None, :]
+        self._mean = mean
+        return np.clip(mean + rng.normal(size=(k, n, NUM_ACTUATED_DOF)) * sigma, self.lower, self.upper)
+
+    def redraw(self, state_index, rng):
+        sigma = self.scale * 0.5 * (self.upper - self.lower)
+        mean = 0.0 if self._mean is None else self._mean[np.asarray(state_index), 0]
+        x = mean + rng.normal(size=(len(state_index), NUM_ACTUATED_DOF)) * sigma
+        return np.clip(x, self.lower, self.upper)
 
 
 class CMAESSampler(Sampler):
@@ -239,7 +259,21 @@ class CMAESSampler(Sampler):
         return self._embed(np.asarray([es.result.xbest for es in self._es]))
 
 
-SAMPLERS = ("uniform", "gaussian", "cmaes")
+class ZeroSampler(Sampler):
+    """No sampling: the reference pose itself is the PD target (one candidate per start state).
+
+    The baseline the paper argues against ("the tracking always fails when directly applying the
+    reference pose as the desired setpoint"); use with K = 1 and no restarts.
+    """
+
+    name = "none"
+
+    def propose(self, states, reference, n, rng):
+        self._last_reference = reference
+        return np.zeros((states.shape[0], 1, NUM_ACTUATED_DOF))
+
+
+SAMPLERS = ("uniform", "gaussian", "cmaes", "none")
 
 
 def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
@@ -249,7 +283,9 @@ def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
     if name == "uniform":
         return UniformSampler(scale=float(cfg["scale"]))
     if name == "gaussian":
-        return GaussianSampler(scale=float(cfg["scale"]))
+        return GaussianSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))
+    if name == "none":
+        return ZeroSampler()
     if name == "cmaes":
         return CMAESSampler(
             popsize=int(cfg["popsize"]),

@@ -1,0 +1,103 @@
+import numpy as np
+import pytest
+
+from mocon.body import load_body_model
+from mocon.control.dynamics import MujocoDynamics
+from mocon.control.samplers import make_sampler
+from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, TrialState, prepare_reference
+from mocon.errors import MoconError
+from mocon.formats.deepmimic import load_deepmimic
+from mocon.kinematic.camera import Camera
+from mocon.motion import Motion
+from mocon.sim.state import state_to_pose
+
+
+@pytest.fixture(scope="module")
+def dyn():
+    d = MujocoDynamics.create(load_body_model("free"), nthread=2)
+    yield d
+    d.close()
+
+
+def _standing(dyn, frames: int) -> Motion:
+    """Stand still in the rest pose: PD alone topples the character within ~1.5 s."""
+    poses, trans = state_to_pose(dyn.sim.standing_state(), dyn.character.rest_joints[0])
+    return Motion(
+        np.repeat(poses[None], frames, 0), np.repeat(trans[None], frames, 0), dyn.character.shape, 30.0
+    )
+
+
+def test_the_controller_matters(dyn):
+    """Pure PD to the DeepMimic walk falls; the beam search with modest N, K walks the clip."""
+    ref = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints)
+    pd = Tracker(
+        dyn, make_sampler("none"), TrackSettings.from_config(num_samples=1, num_saved=1, max_restarts=0)
+    )
+    r_pd = pd.track(ref)
+    assert not r_pd.best.success and r_pd.best.frames_done < ref.num_frames
+    st = TrackSettings.from_config(num_samples=200, num_saved=10)
+    r = Tracker(dyn, make_sampler("uniform"), st).track(ref, seed=0)
+    assert r.best.success and r.success_rate == 1.0
+    assert r.motion.num_frames == ref.num_frames and r.motion.fps == 30.0
+    assert np.isfinite(r.motion.poses).all()
+    d = r.best.diagnostics
+    assert {"loss", "best_loss", "L_tra_joints", "L_ban_ee", "contact_left"} <= set(d)
+    assert (d["best_loss"] <= d["loss"] + 1e-12).all()
+
+
+def test_reference_is_resampled_to_30hz_and_velocities_are_central(dyn):
+    ref = _standing(dyn, 13)
+    ref.fps = 60.0
+    r30, _ = prepare_reference(ref, 30.0)
+    assert r30.num_frames == 7 and r30.fps == 30.0
+    rng = np.random.default_rng(0)
+    m = Motion(rng.normal(scale=0.1, size=(5, 24, 3)), np.cumsum(np.full((5, 3), 0.1), 0), np.zeros(10), 30.0)
+    s = dyn.reference_states(m)
+    np.testing.assert_allclose(s[2, 57:60], [3.0, 3.0, 3.0])  # 0.1 m per frame at 30 Hz
+
+
+def test_bad_inputs_give_mocon_errors(dyn, tmp_path):
+    ref = _standing(dyn, 10)
+    with pytest.raises(MoconError, match="not finite at frame 3"):
+        poses = ref.poses.copy()
+        poses[3, 4, 0] = np.nan
+        Motion(poses, ref.trans, ref.shape, 30.0)
+    kp = Keypoints2D(np.zeros((7, 17, 2)), np.ones((7, 17)))
+    with pytest.raises(MoconError, match="7 frames but the reference"):
+        prepare_reference(ref, 30.0, kp)
+    tr = Tracker(dyn, make_sampler("uniform"), TrackSettings.from_config(num_samples=4, num_saved=2))
+    with pytest.raises(MoconError, match="camera"):
+        tr.track(ref, keypoints=Keypoints2D(np.zeros((10, 17, 2)), np.ones((10, 17))))
+    with pytest.raises(MoconError, match="K"):
+        TrackSettings.from_config(num_samples=2, num_saved=5)
+    (tmp_path / "cam.json").write_text('{"width": 640, "height": 480, "K": [[1,0,0],[0,1,0],[0,0,1]]}')
+    with pytest.raises(MoconError, match="'R', 't'"):
+        Camera.load(tmp_path / "cam.json")
+    np.savez(tmp_path / "kp.npz", keypoints=np.zeros((10, 12, 3)))
+    with pytest.raises(MoconError, match="keypoints"):
+        Keypoints2D.load(tmp_path / "kp.npz")
+
+
+def test_reprojection_term_with_keypoints_and_resume(tmp_path):
+    body = load_body_model("free")
+    dyn = MujocoDynamics.create(body, nthread=2, keypoints=True)
+    try:
+        ref = _standing(dyn, 6)
+        cam = Camera.look_at((0.0, -4.0, 1.0), (0.0, 0.0, 0.9), 640, 480)
+        feats = dyn.features(dyn.reference_states(ref))
+        kp = Keypoints2D(cam.project(feats.keypoints), np.ones((6, 17)))
+        st = TrackSettings.from_config(num_samples=8, num_saved=2)
+        tr = Tracker(dyn, make_sampler("uniform"), st, camera=cam)
+        full = tr.track(ref, keypoints=kp, seed=3)
+        assert full.best.success
+        assert (full.best.diagnostics["L_reproj"][1:] > 0).all()
+        # interrupted after 3 frames, resumed from the saved trial state: the same result
+        saved = []
+        tr._setup(ref, kp)
+        tr.run_trial(
+            3, checkpoint=lambda s: saved.append(None) or (len(s.beams) == 3 and s.save(tmp_path / "c.npz"))
+        )
+        resumed = tr.run_trial(3, resume=TrialState.load(tmp_path / "c.npz"))
+        np.testing.assert_allclose(resumed.states, full.best.states)
+    finally:
+        dyn.close()
