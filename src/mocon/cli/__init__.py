@@ -13,6 +13,7 @@ from mocon.errors import MoconError
 
 # Importing a command module registers its command on ``app``.
 from mocon.cli import info_cmd  # noqa: E402,F401  isort: skip
+from mocon.cli import track_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import import_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import character_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import fit_cmd  # noqa: E402,F401  isort: skip
