@@ -1,0 +1,147 @@
+"""mocon detect on real people: the full-body sample images and video of Debian's ``opencv-doc``.
+
+Needs the ``detect`` extra (``pip install -e '.[detect]'``) and ``apt-get install -y opencv-doc``
+(the Makefile installs both); the tests fail, never skip, when they are missing.
+"""
+
+import gzip
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mocon.body.skeleton import COCO17_NAMES
+from mocon.cli import main
+from mocon.errors import MoconError
+from mocon.formats.keypoints import read_kp_json
+from mocon.kinematic import detect as det
+
+DATA = Path("/usr/share/doc/opencv-doc/examples/data")
+K = {name: i for i, name in enumerate(COCO17_NAMES)}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _backend_installed():
+    try:
+        det._backend()
+    except MoconError as exc:
+        pytest.fail(f"{exc} (the Makefile installs it: pip install -e '.[dev,detect]')")
+
+
+def _sample(name: str, tmp_path: Path) -> Path:
+    """A sample file of opencv-doc (decompressed into tmp_path when the package ships it gzipped)."""
+    plain, packed = DATA / name, DATA / f"{name}.gz"
+    if plain.is_file():
+        return plain
+    if packed.is_file():
+        out = tmp_path / name
+        with gzip.open(packed, "rb") as src, out.open("wb") as dst:
+            shutil.copyfileobj(src, dst)
+        return out
+    pytest.fail(f"{plain} is missing: install Debian's opencv-doc (apt-get install -y opencv-doc)")
+
+
+def _check_person(kp: np.ndarray, width: int, height: int, min_confident: int) -> None:
+    """Plausible keypoints of one upright person in one frame."""
+    conf = kp[:, 2]
+    assert (conf > 0.5).sum() >= min_confident, conf
+    y = kp[:, 1]
+    hips = y[[K["left_hip"], K["right_hip"]]].mean()
+    assert y[[K["left_ankle"], K["right_ankle"]]].mean() > hips  # y is down
+    assert hips > y[[K["left_shoulder"], K["right_shoulder"]]].mean() > y[K["nose"]]
+    pts = kp[conf > 0.5, :2]
+    margin = 0.02 * max(width, height)
+    assert (pts >= -margin).all()
+    assert (pts[:, 0] <= width + margin).all() and (pts[:, 1] <= height + margin).all()
+
+
+def test_map_names_match_blazepose():
+    mp, _ = det._backend()
+    names = [mp.solutions.pose.PoseLandmark(i).name.lower() for i in det.BLAZEPOSE_TO_COCO17]
+    assert names == list(COCO17_NAMES)
+
+
+def test_tiles_cover_the_image():
+    tiles = det._tiles(768, 576)
+    assert {t.side for t in tiles} == {288}
+    cover = np.zeros((576, 768), bool)
+    for t in tiles:
+        assert t.x0 >= 0 and t.x0 + t.side <= 768 and t.y0 >= 0 and t.y0 + t.side <= 576
+        cover[t.y0 : t.y0 + t.side, t.x0 : t.x0 + t.side] = True
+    assert cover.all()
+
+
+@pytest.mark.parametrize(
+    ("name", "size", "x_range"),
+    [
+        ("messi5.jpg", (548, 342), (60, 470)),  # the kicking player
+        ("basketball1.png", (640, 480), (0, 320)),  # the man on the left, fully in view
+    ],
+)
+def test_detect_image(tmp_path, capsys, name, size, x_range):
+    out = tmp_path / "kp.json"
+    assert main(["detect", str(_sample(name, tmp_path)), "-o", str(out)]) == 0
+    assert "with a person=1" in capsys.readouterr().out
+    track = read_kp_json(out)
+    assert track.num_frames == 1 and (track.width, track.height) == size and track.fps == 30.0
+    kp = track.keypoints[0]
+    _check_person(kp, *size, min_confident=15)
+    assert x_range[0] <= kp[:, 0].min() and kp[:, 0].max() <= x_range[1]
+
+
+def test_detect_video(tmp_path):
+    out = tmp_path / "kp.json"
+    video = _sample("vtest.avi", tmp_path)
+    assert main(["detect", str(video), "-o", str(out), "--max-frames", "30", "--no-progress"]) == 0
+    track = read_kp_json(out)
+    assert track.num_frames == 30 and track.fps == 10.0 and (track.width, track.height) == (768, 576)
+    conf = track.keypoints[..., 2]
+    seen = (conf > 0).any(axis=1)
+    assert seen.sum() >= 27, seen  # the pedestrians are small: found through the tiled search
+    for kp in track.keypoints[seen]:
+        _check_person(kp, 768, 576, min_confident=12)
+    # The person found first is followed while in view: their keypoint centre moves smoothly (a walker
+    # covers ~5 px per frame here). Hidden behind the lamp-post sign (frame ~18), the track picks up
+    # another pedestrian, so only most steps, not all, are small.
+    centre = np.array([kp[kp[:, 2] > 0.5, :2].mean(axis=0) for kp in track.keypoints[seen]])
+    steps = np.linalg.norm(np.diff(centre, axis=0), axis=1)
+    assert (steps[:15] < 10).all(), steps
+    assert (steps < 10).mean() > 0.8, steps
+
+
+def test_detect_folder_of_images(tmp_path):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    for i, name in enumerate(("basketball1.png", "basketball2.png")):
+        shutil.copy(_sample(name, tmp_path), folder / f"frame_{i + 1:03d}.png")
+    track = det.detect(folder, fps=25)
+    assert track.num_frames == 2 and track.fps == 25.0 and (track.width, track.height) == (640, 480)
+    for kp in track.keypoints:
+        _check_person(kp, 640, 480, min_confident=15)
+
+
+def test_unreadable_video_is_a_clear_error(tmp_path, capsys):
+    bad = tmp_path / "broken.avi"
+    bad.write_bytes(b"RIFF not really a video" * 100)
+    out = tmp_path / "kp.json"
+    assert main(["detect", str(bad), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "broken.avi" in err and "not a readable video" in err
+    assert not out.exists() and list(tmp_path.iterdir()) == [bad]
+
+
+def test_no_person_is_a_clear_error(tmp_path, capsys):
+    _, cv2 = det._backend()
+    blank = tmp_path / "wall.png"
+    cv2.imwrite(str(blank), np.full((96, 128, 3), 200, np.uint8))
+    out = tmp_path / "kp.json"
+    assert main(["detect", str(blank), "-o", str(out)]) == 2
+    assert "no person found" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_missing_extra_names_the_install_command(monkeypatch, tmp_path):
+    monkeypatch.setitem(__import__("sys").modules, "mediapipe", None)
+    with pytest.raises(MoconError, match=r"pip install 'mocon\[detect\]'"):
+        det.detect(_sample("messi5.jpg", tmp_path))
