@@ -17,6 +17,7 @@ from mocon.cli import track_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import import_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import character_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import fit_cmd  # noqa: E402,F401  isort: skip
+from mocon.cli import prior_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import detect_cmd  # noqa: E402,F401  isort: skip
 
 

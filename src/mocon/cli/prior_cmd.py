@@ -1,0 +1,42 @@
+"""``mocon prior-data`` and ``mocon prior-train``: the neural distribution prior's dataset and training."""
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mocon.cli.app import app
+
+
+@app.command("prior-data")
+def prior_data(
+    clips: Annotated[list[str], typer.Argument(help="DeepMimic clip names (walk, run, ...) or clip files.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Dataset directory (shards, meta.json).")],
+    pairs: Annotated[int, typer.Option(help="Number of (state, reference) pairs.")] = 640,
+    seed: Annotated[int, typer.Option(help="Seed of the pair choice, noise and CMA-ES.")] = 0,
+    workers: Annotated[int | None, typer.Option(help="Worker processes (default: the CPU count).")] = None,
+) -> None:
+    """Write (state, reference) pairs with CMA-ES pseudo ground truth; a rerun resumes."""
+    from mocon.prior.dataset import write_dataset
+
+    r = write_dataset(clips, output, pairs=pairs, seed=seed, workers=workers)
+    typer.echo(
+        f"{output}: {r['shards']} shards ({r['done']} written, {r['skipped']} already there); "
+        f"mean L_sam of dq=0 {r['zero_loss']:.3f}, of CMA-ES best {r['best_loss']:.3f}"
+    )
+
+
+@app.command("prior-train")
+def prior_train(
+    data_dir: Annotated[Path, typer.Argument(help="Dataset directory written by `mocon prior-data`.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Weights directory.")],
+    stage: Annotated[str, typer.Option(help="kl (pre-training) or two-branch.")] = "kl",
+    epochs: Annotated[int | None, typer.Option(help="Epochs (default: prior.yaml train.epochs).")] = None,
+    resume: Annotated[bool, typer.Option(help="Continue from the stage's last checkpoint.")] = False,
+    seed: Annotated[int | None, typer.Option(help="Seed (default: prior.yaml train.seed).")] = None,
+) -> None:
+    """Train the prior: KL pre-training, then the two-branch stage (initialised from the first)."""
+    from mocon.prior.train import train
+
+    r = train(data_dir, output, stage=stage, epochs=epochs, resume=resume, seed=seed)
+    typer.echo(f"{r['weights']}: {r['epochs']} epochs, last loss {r['last']}")

@@ -1,0 +1,52 @@
+# The neural distribution prior (Neural MoCon, "Distribution prior training", supplement "Training
+# details", "CMA-ES"). Loaded by mocon.prior.
+
+# Dataset: pairs (character state at t-1, reference pose at t) from mocap clips at the sampling rate,
+# the state by linear interpolation of the clip plus noise (supplement, "Training details"), and a
+# CMA-ES pseudo ground-truth distribution over the 51-D correction for each pair.
+dataset:
+  fps: 30                  # clips resampled to the sampling rate
+  shard_size: 16           # pairs per npz shard (one worker job; one batched CMA-ES run)
+  noise:                   # std of the Gaussian noise added to the interpolated state at t-1
+    root_pos: 0.01         # m, horizontal (vertical: a fifth of it)
+    root_rot: 0.03         # rad, per axis-angle component
+    joint_rot: 0.05        # rad, per axis-angle component
+    root_vel: 0.1          # m/s
+    root_ang_vel: 0.2      # rad/s
+    joint_vel: 0.5         # rad/s
+  cmaes:                   # supplement "CMA-ES": (mu_w, lambda)-CMA-ES, popsize 6, 30 generations
+    popsize: 6
+    generations: 30
+    # Initial step as a fraction of each coordinate's bound width. control.yaml's 0.1 (0.4 rad on a
+    # hip) makes the search diverge within a frame on DeepMimic pairs; 0.01 lowers L_sam ~3x.
+    sigma0: 0.01
+    max_resampling: 10     # redraws of exploded candidates per generation (paper: 100)
+  min_std: 0.01            # rad, floor of the pseudo ground-truth std (CMA's final steps are tiny)
+
+# Networks (supplement: encoder 6 FC, decoder 4 FC, batch normalisation + LeakyReLU).
+network:
+  encoder_hidden: 192
+  encoder_layers: 6        # fully connected layers, the last one gives (mu, log sigma)
+  decoder_hidden: 192
+  decoder_layers: 4
+  leaky_slope: 0.2
+  log_sigma_min: -6.0      # clamp of the encoder's log sigma (rad)
+  log_sigma_max: 0.0
+
+# Training (paper: AdamW, lr 1e-4, batch 32, lambda_kl 0.2 in the two-branch stage).
+train:
+  lr: 1.0e-4
+  batch_size: 32
+  weight_decay: 1.0e-4     # L_reg = ||phi||^2, as AdamW's decoupled weight decay
+  lambda_kl: 0.2           # weight of L_kl in the two-branch stage (Eq. 9)
+  lambda_sim: 1.0
+  lambda_rec: 1.0
+  joint_weight: 1.0        # weight of the joint-position part of L_sim / L_rec (m^2 vs rad^2)
+  seed: 0
+  val_fraction: 0.1        # pairs held out of the gradient steps, for the logged validation KL
+  epochs: {kl: 40, two-branch: 10}
+  nthread: 1               # simulator threads in the physical branch
+
+# Use as a sampler of the tracker.
+sampler:
+  sigma_scale: 1.0         # multiplies the encoder's sigma when drawing corrections

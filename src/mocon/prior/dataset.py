@@ -1,0 +1,335 @@
+"""Training pairs of the distribution prior and their CMA-ES pseudo ground truth (supplement, "Training
+details" and "CMA-ES").
+
+A pair is (character state ``s_{t-1}``, reference pose ``q~_t``) taken from a mocap clip resampled to the
+sampling rate (30 Hz): the state of frame ``t-1`` comes from the clip by interpolation (slerp of the
+rows, :meth:`mocon.motion.Motion.resample`; velocities by central finite differences, as the tracker's
+reference, :class:`mocon.control.dynamics.MujocoDynamics`) plus Gaussian noise (``prior.yaml``
+``dataset.noise``) "to simulate the discrepancy of real simulation"; the reference is the clip's frame
+``t``. For each pair a ``(mu_w, lambda)``-CMA-ES (:class:`mocon.control.samplers.CMAESSampler`, popsize 6,
+30 generations) searches the 51-D correction ``dq`` minimising ``L_sam`` (:mod:`mocon.control.losses`,
+weights of ``control.yaml``) of the state simulated for one frame from ``s_{t-1}`` under the target
+``q~_t + dq`` against the reference state at ``t``. Its final mean and per-coordinate std are the pseudo
+ground-truth distribution ``D(mu, sigma)`` of Eq. 5 (std floored at ``dataset.min_std``; coordinates
+with a zero-width bound get mean 0 and that floor).
+
+Output: ``DIR/meta.json`` (clips, pairs, seed, settings) and ``DIR/shard_XXXXX.npz``, each holding
+``shard_size`` pairs: ``state`` (P, 114) noisy start states, ``ref_state`` (P, 114), ``ref_joints``
+(P, 24, 3) world joints of the reference, ``mu``/``std``/``best`` (P, 51), ``zero_loss`` (L_sam of
+``dq = 0``), ``best_loss``, ``mean_loss`` (L_sam at the final mean), ``clip``, ``frame``. Shards are
+written atomically and a rerun skips the ones that exist, so an interrupted run resumes. Shards run in
+parallel worker processes (one simulator each); the pairs and each shard's noise and CMA-ES seeds
+depend only on the seed and the shard index, so the result does not depend on the worker count.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mocon import config
+from mocon.body.skeleton import NUM_ACTUATED_DOF
+from mocon.control.losses import Features, loss_sam, loss_terms, weights_from
+from mocon.control.samplers import CMAESSampler, ReferenceFrame, correction_bounds
+from mocon.errors import MoconError
+from mocon.fileio import atomic_path
+from mocon.sim.state import Q_DIM
+
+SHARD_KEYS = (
+    "state", "ref_state", "ref_joints", "mu", "std", "best", "zero_loss", "best_loss", "mean_loss",
+    "clip", "frame",
+)  # fmt: skip
+
+
+def prior_config() -> dict[str, Any]:
+    return config.load("prior")
+
+
+# ------------------------------------------------------------------------------------ simulation
+def make_dynamics(nthread: int = 1):
+    """The tracker's MuJoCo dynamics for the default character (FreeBody, zero shape)."""
+    from mocon.body import load_body_model
+    from mocon.control.dynamics import MujocoDynamics
+
+    return MujocoDynamics.create(load_body_model("free"), nthread=nthread)
+
+
+def score_corrections(
+    dyn: Any,
+    states: np.ndarray,
+    ref_states: np.ndarray,
+    corrections: np.ndarray,
+    ref_features: Features | None = None,
+    weights: dict[str, float] | None = None,
+) -> tuple[np.ndarray, Any]:
+    """L_sam (P, m) of corrections (P, m, 51) from start states (P, 114) against references (P, 114).
+
+    Each pair has its own reference (target ``q~_t + dq`` and the loss); inf where the rollout blew up.
+    Returns the losses and the rollout (P*m results, pair-major).
+    """
+    p, m, _ = corrections.shape
+    if weights is None:
+        weights = weights_from(config.load("control")["weights"])
+    if ref_features is None:
+        ref_features = dyn.features(ref_states)
+    targets = ref_states[:, None, 6:Q_DIM] + corrections
+    roll = dyn.rollout(states, targets)
+    out = np.empty((p, m))
+    for i in range(p):
+        sl = slice(i * m, (i + 1) * m)
+        out[i] = loss_sam(loss_terms(roll.features[sl], ref_features[i : i + 1]), weights)
+    out[roll.invalid.reshape(p, m) | ~np.isfinite(out)] = np.inf
+    return out, roll
+
+
+def cmaes_pseudo_gt(
+    dyn: Any,
+    states: np.ndarray,
+    ref_states: np.ndarray,
+    rng: np.random.Generator,
+    settings: dict[str, Any] | None = None,
+    index: int = 0,
+) -> dict[str, np.ndarray]:
+    """Batched CMA-ES, one instance per pair: the pseudo ground-truth (mu, std) and diagnostics."""
+    cfg = dict(prior_config()["dataset"]["cmaes"]) if settings is None else dict(settings)
+    min_std = float((settings or {}).get("min_std", prior_config()["dataset"]["min_std"]))
+    p = states.shape[0]
+    ref_feat = dyn.features(ref_states)
+    sampler = CMAESSampler(
+        popsize=int(cfg["popsize"]),
+        generations=int(cfg["generations"]),
+        sigma0=float(cfg["sigma0"]),
+        warm_start=False,
+    )
+    frame = ReferenceFrame(index=index, pose=np.zeros(NUM_ACTUATED_DOF), state=np.zeros(114))
+    zero_loss, _ = score_corrections(dyn, states, ref_states, np.zeros((p, 1, NUM_ACTUATED_DOF)), ref_feat)
+    best_loss = zero_loss[:, 0].copy()
+    best = np.zeros((p, NUM_ACTUATED_DOF))
+    for _ in range(sampler.rounds):
+        corr = sampler.propose(states, frame, sampler.popsize, rng)
+        loss, _ = score_corrections(dyn, states, ref_states, corr, ref_feat)
+        for _ in range(int(cfg.get("max_resampling", 0))):
+            bad = ~np.isfinite(loss)
+            if not bad.any():
+                break
+            ki, mi = np.nonzero(bad)
+            fresh = sampler.redraw(ki, rng)
+            corr = corr.copy()
+            corr[ki, mi] = fresh
+            sub, _ = score_corrections(dyn, states[ki], ref_states[ki], fresh[:, None], ref_feat[ki])
+            loss[ki, mi] = sub[:, 0]
+        sampler.observe(corr, loss)
+        i = np.argmin(loss, axis=1)
+        better = loss[np.arange(p), i] < best_loss
+        best[better] = corr[np.arange(p), i][better]
+        best_loss[better] = loss[np.arange(p), i][better]
+    free = sampler.free
+    mu = np.zeros((p, NUM_ACTUATED_DOF))
+    std = np.full((p, NUM_ACTUATED_DOF), min_std)
+    for k, es in enumerate(sampler._es):
+        mu[k, free] = es.result.xfavorite
+        std[k, free] = np.maximum(np.asarray(es.result.stds), min_std)
+    mean_loss, _ = score_corrections(dyn, states, ref_states, mu[:, None], ref_feat)
+    return {"mu": mu, "std": std, "best": best, "zero_loss": zero_loss[:, 0], "best_loss": best_loss,
+            "mean_loss": mean_loss[:, 0]}  # fmt: skip
+
+
+# ------------------------------------------------------------------------------------ pairs
+def clip_states(dyn: Any, clip: str, fps: float) -> np.ndarray:
+    """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``."""
+    from mocon.formats.deepmimic import load_deepmimic
+
+    motion = load_deepmimic(clip, fps=fps, rest=dyn.character.rest_joints)
+    return dyn.reference_states(motion)
+
+
+def clip_lengths(clips: Sequence[str], fps: float) -> list[int]:
+    from mocon.formats.deepmimic import read_clip
+
+    out = []
+    for c in clips:
+        times = read_clip(c).times
+        out.append(int(np.floor(times[-1] * fps + 1e-6)) + 1)
+    return out
+
+
+def select_pairs(clips: Sequence[str], n: int, seed: int, fps: float) -> list[tuple[str, int]]:
+    """``n`` pairs (clip, t) with 1 <= t < T, drawn uniformly over all frames of the clips."""
+    pool = [
+        (c, t) for c, length in zip(clips, clip_lengths(clips, fps), strict=True) for t in range(1, length)
+    ]
+    if not pool:
+        raise MoconError("the clips have no pair of consecutive frames")
+    rng = np.random.default_rng([seed, 0])
+    idx = rng.choice(len(pool), size=n, replace=n > len(pool))
+    return [pool[int(i)] for i in idx]
+
+
+def add_noise(states: np.ndarray, noise: dict[str, float], rng: np.random.Generator) -> np.ndarray:
+    """States with Gaussian noise on root position/rotation, joint rotations and all velocities."""
+    s = states.copy()
+    p = s.shape[0]
+    s[:, 0:2] += rng.normal(size=(p, 2)) * noise["root_pos"]
+    s[:, 2] += rng.normal(size=p) * noise["root_pos"] * 0.2
+    s[:, 3:6] += rng.normal(size=(p, 3)) * noise["root_rot"]
+    s[:, 6:Q_DIM] += rng.normal(size=(p, 51)) * noise["joint_rot"]
+    s[:, Q_DIM : Q_DIM + 3] += rng.normal(size=(p, 3)) * noise["root_vel"]
+    s[:, Q_DIM + 3 : Q_DIM + 6] += rng.normal(size=(p, 3)) * noise["root_ang_vel"]
+    s[:, Q_DIM + 6 :] += rng.normal(size=(p, 51)) * noise["joint_vel"]
+    return s
+
+
+# ------------------------------------------------------------------------------------ shards
+@dataclass
+class ShardJob:
+    index: int
+    pairs: list[tuple[str, int]]
+    path: str
+    seed: int
+    settings: dict[str, Any]
+
+
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_dynamics() -> Any:
+    if "dyn" not in _WORKER:
+        _WORKER["dyn"] = make_dynamics(nthread=1)
+        _WORKER["clips"] = {}
+    return _WORKER["dyn"]
+
+
+def run_shard(job: ShardJob) -> dict[str, float]:
+    """Compute and atomically write one shard; returns summary numbers."""
+    dyn = _worker_dynamics()
+    cache = _WORKER["clips"]
+    ds = job.settings
+    fps = float(ds["fps"])
+    for c, _ in job.pairs:
+        if c not in cache:
+            cache[c] = clip_states(dyn, c, fps)
+    rng = np.random.default_rng([job.seed, 1, job.index])
+    ref = np.stack([cache[c][t] for c, t in job.pairs])
+    prev = np.stack([cache[c][t - 1] for c, t in job.pairs])
+    states = add_noise(prev, ds["noise"], rng)
+    gt = cmaes_pseudo_gt(dyn, states, ref, rng, {**ds["cmaes"], "min_std": ds["min_std"]}, index=job.index)
+    arrays = {
+        "state": states,
+        "ref_state": ref,
+        "ref_joints": dyn.features(ref).joints,
+        **gt,
+        "clip": np.array([c for c, _ in job.pairs]),
+        "frame": np.array([t for _, t in job.pairs]),
+    }
+    with atomic_path(job.path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+    return {"zero": float(np.mean(np.minimum(gt["zero_loss"], 1e6))), "best": float(np.mean(gt["best_loss"]))}
+
+
+def _shard_ok(path: Path) -> bool:
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return all(k in z.files for k in SHARD_KEYS)
+    except (OSError, ValueError, EOFError):
+        return False
+
+
+def write_dataset(
+    clips: Sequence[str],
+    out_dir: str | os.PathLike[str],
+    pairs: int,
+    seed: int = 0,
+    workers: int | None = None,
+    settings: dict[str, Any] | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Write (or resume) a prior dataset; returns ``{"done": shards computed, "skipped": ..., ...}``."""
+    from mocon.formats.deepmimic import read_clip
+
+    if pairs < 1:
+        raise MoconError(f"--pairs must be >= 1, got {pairs}")
+    names = [read_clip(c).name for c in clips]  # validates the names
+    ds = dict(prior_config()["dataset"]) if settings is None else settings
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"clips": names, "pairs": int(pairs), "seed": int(seed), "settings": ds}
+    meta_path = out / "meta.json"
+    if meta_path.is_file():
+        old = json.loads(meta_path.read_text())
+        if old != json.loads(json.dumps(meta)):
+            raise MoconError(
+                f"{out}: holds a dataset made with other clips/pairs/seed/settings; use another -o"
+            )
+    else:
+        with atomic_path(meta_path) as tmp:
+            tmp.write_text(json.dumps(meta, indent=1))
+    chosen = select_pairs(names, pairs, seed, float(ds["fps"]))
+    size = int(ds["shard_size"])
+    jobs = []
+    skipped = 0
+    for i, start in enumerate(range(0, pairs, size)):
+        path = out / f"shard_{i:05d}.npz"
+        if path.is_file() and _shard_ok(path):
+            skipped += 1
+            continue
+        jobs.append(ShardJob(i, chosen[start : start + size], str(path), int(seed), ds))
+    workers = max(1, min(os.cpu_count() or 1, len(jobs)) if workers is None else int(workers))
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), desc="prior-data shards", unit="shard", disable=not progress)
+    stats = []
+    try:
+        if workers <= 1 or len(jobs) <= 1:
+            for job in jobs:
+                stats.append(run_shard(job))
+                bar.update(1)
+        else:
+            import multiprocessing as mp
+
+            with mp.get_context("spawn").Pool(workers) as pool:
+                for st in pool.imap_unordered(run_shard, jobs):
+                    stats.append(st)
+                    bar.update(1)
+    finally:
+        bar.close()
+    return {
+        "done": len(jobs),
+        "skipped": skipped,
+        "shards": skipped + len(jobs),
+        "zero_loss": float(np.mean([s["zero"] for s in stats])) if stats else float("nan"),
+        "best_loss": float(np.mean([s["best"] for s in stats])) if stats else float("nan"),
+    }
+
+
+def load_dataset(data_dir: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """All shards of a dataset directory, concatenated in shard order."""
+    d = Path(data_dir)
+    files = sorted(d.glob("shard_*.npz"))
+    if not files:
+        raise MoconError(f"{d}: no shard_*.npz files (write them with `mocon prior-data`)")
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in SHARD_KEYS}
+    for f in files:
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                for k in SHARD_KEYS:
+                    parts[k].append(z[k])
+        except (OSError, ValueError, EOFError, KeyError) as exc:
+            raise MoconError(f"{f}: not a prior data shard ({exc})") from None
+    return {k: np.concatenate(v) for k, v in parts.items()}
+
+
+__all__ = [
+    "add_noise",
+    "cmaes_pseudo_gt",
+    "correction_bounds",
+    "load_dataset",
+    "score_corrections",
+    "select_pairs",
+    "write_dataset",
+]
