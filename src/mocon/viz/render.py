@@ -163,8 +163,10 @@ def write_mp4(
                     stream.width, stream.height, stream.pix_fmt = w, h, "yuv420p"
                     stream.options = {"crf": str(crf), "preset": preset}
                 elif img.shape != (stream.height, stream.width, 3):
-                    raise MoconError(f"video frame {count} is {img.shape}, the first was "
-                                     f"{(stream.height, stream.width, 3)}")
+                    raise MoconError(
+                        f"video frame {count} is {img.shape}, the first was "
+                        f"{(stream.height, stream.width, 3)}"
+                    )
                 for packet in stream.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
                     container.mux(packet)
                 count += 1
