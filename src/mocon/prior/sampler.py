@@ -1,0 +1,79 @@
+"""The trained distribution prior as a sampler of the tracker (paper, "Motion capture with neural
+motion control"): for each saved start state the encoder regresses ``(mu, sigma)`` of the correction
+from (state, reference pose) and ``n`` corrections are drawn from that Gaussian, clipped to the
+correction bounds. One round per frame; no adaptation. Implements
+:class:`mocon.control.samplers.Sampler`; the caller hands it to the tracker (``control`` never imports
+``prior``).
+"""
+
+from __future__ import annotations
+
+import os
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from mocon import config
+from mocon.body.skeleton import NUM_ACTUATED_DOF
+from mocon.control.samplers import ReferenceFrame, Sampler, correction_bounds
+from mocon.errors import MoconError
+from mocon.prior.features import encoder_input
+from mocon.prior.networks import Prior
+from mocon.sim.state import Q_DIM
+
+
+def default_weights() -> Path:
+    """The shipped prior for the default character (FreeBody zero shape), ``mocon/prior/data/prior.pt``."""
+    return Path(str(resources.files("mocon.prior").joinpath("data/prior.pt")))
+
+
+class PriorSampler(Sampler):
+    """Draws corrections from the encoder's Gaussian ``N(mu(s, q~), diag(sigma(s, q~)^2))``."""
+
+    name = "prior"
+    rounds = 1
+
+    def __init__(
+        self, weights: str | os.PathLike[str] | Prior | None = None, sigma_scale: float | None = None
+    ):
+        if isinstance(weights, Prior):
+            self.model = weights
+        else:
+            path = default_weights() if weights is None else Path(weights)
+            if not path.is_file():
+                raise MoconError(f"{path}: no such prior weights file")
+            self.model = Prior.load(path)
+        self.model.eval()
+        scale = config.load("prior")["sampler"]["sigma_scale"] if sigma_scale is None else sigma_scale
+        if not (np.isfinite(scale) and scale > 0):
+            raise MoconError(f"prior sampler: sigma scale must be positive, got {scale}")
+        self.sigma_scale = float(scale)
+        self.lower, self.upper = correction_bounds()
+        self._mu = np.zeros((0, NUM_ACTUATED_DOF))
+        self._sigma = np.zeros((0, NUM_ACTUATED_DOF))
+
+    def distribution(self, states: np.ndarray, ref_q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(mu, sigma), each (K, 51), for start states (K, 114) and reference poses (K or 1, 57)."""
+        states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+        ref_q = np.broadcast_to(np.atleast_2d(ref_q)[:, :Q_DIM], (states.shape[0], Q_DIM))
+        x = torch.as_tensor(encoder_input(states, ref_q), dtype=torch.float32)
+        with torch.no_grad():
+            mu, log_s = self.model.encoder(x)
+        return mu.double().numpy(), np.exp(log_s.double().numpy()) * self.sigma_scale
+
+    def _draw(self, mu: np.ndarray, sigma: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        eps = rng.normal(size=(mu.shape[0], n, NUM_ACTUATED_DOF))
+        return np.clip(mu[:, None] + sigma[:, None] * eps, self.lower, self.upper)
+
+    def propose(
+        self, states: np.ndarray, reference: ReferenceFrame, n: int, rng: np.random.Generator
+    ) -> np.ndarray:
+        self._last_reference = reference
+        self._mu, self._sigma = self.distribution(states, np.asarray(reference.state)[:Q_DIM])
+        return self._draw(self._mu, self._sigma, n, rng)
+
+    def redraw(self, state_index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        idx = np.asarray(state_index, dtype=int)
+        return self._draw(self._mu[idx], self._sigma[idx], 1, rng)[:, 0]

@@ -1,0 +1,57 @@
+"""mocon.prior.dataset: pairs, CMA-ES pseudo ground truth, shards that a rerun skips."""
+
+import copy
+import os
+
+import numpy as np
+import pytest
+
+from mocon.errors import MoconError
+from mocon.prior.dataset import SHARD_KEYS, load_dataset, prior_config, select_pairs, write_dataset
+
+
+def small_settings(generations: int = 3, shard_size: int = 2) -> dict:
+    ds = copy.deepcopy(prior_config()["dataset"])
+    ds["cmaes"]["generations"] = generations
+    ds["shard_size"] = shard_size
+    return ds
+
+
+def test_select_pairs_deterministic_and_in_range():
+    a = select_pairs(["walk", "kick"], 20, seed=3, fps=30)
+    assert a == select_pairs(["walk", "kick"], 20, seed=3, fps=30)
+    assert a != select_pairs(["walk", "kick"], 20, seed=4, fps=30)
+    assert all(t >= 1 for _, t in a) and {c for c, _ in a} <= {"walk", "kick"}
+
+
+def test_writer_resumes_without_redoing_shards(tmp_path):
+    ds = small_settings()
+    out = tmp_path / "data"
+    r = write_dataset(["walk"], out, pairs=4, seed=0, workers=1, settings=ds, progress=False)
+    assert (r["done"], r["skipped"]) == (2, 0)
+    files = sorted(out.glob("shard_*.npz"))
+    assert len(files) == 2
+    first = load_dataset(out)
+    for k in SHARD_KEYS:
+        assert first[k].shape[0] == 4
+    # pseudo GT: finite, std floored, fixed coordinates pinned, CMA-ES never worse than dq = 0
+    assert np.isfinite(first["mu"]).all() and (first["std"] >= ds["min_std"] - 1e-12).all()
+    assert (first["best_loss"] <= first["zero_loss"] + 1e-12).all()
+
+    mtime0 = os.stat(files[0]).st_mtime_ns
+    files[1].unlink()
+    r = write_dataset(["walk"], out, pairs=4, seed=0, workers=1, settings=ds, progress=False)
+    assert (r["done"], r["skipped"]) == (1, 1)
+    assert os.stat(files[0]).st_mtime_ns == mtime0  # not rewritten
+    again = load_dataset(out)
+    for k in SHARD_KEYS:  # the redone shard is the same (seeded per shard)
+        np.testing.assert_array_equal(again[k], first[k])
+    r = write_dataset(["walk"], out, pairs=4, seed=0, workers=1, settings=ds, progress=False)
+    assert (r["done"], r["skipped"]) == (0, 2)
+    with pytest.raises(MoconError, match="other clips"):
+        write_dataset(["walk"], out, pairs=4, seed=1, workers=1, settings=ds, progress=False)
+
+
+def test_unknown_clip(tmp_path):
+    with pytest.raises(MoconError, match="unknown DeepMimic clip"):
+        write_dataset(["nope"], tmp_path, pairs=2, workers=1, settings=small_settings(), progress=False)

@@ -1,0 +1,61 @@
+"""mocon.prior.train: KL pre-training and the two-branch stage, resumable with the same curve."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from mocon.errors import MoconError
+from mocon.prior.dataset import prior_config, write_dataset
+from mocon.prior.networks import Prior
+from mocon.prior.train import read_log, train
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory):
+    ds = copy.deepcopy(prior_config()["dataset"])
+    ds["cmaes"]["generations"] = 2
+    ds["shard_size"] = 12
+    out = tmp_path_factory.mktemp("prior_data")
+    write_dataset(["walk", "run"], out, pairs=24, seed=0, workers=1, settings=ds, progress=False)
+    return out
+
+
+SMALL = {"batch_size": 8, "val_fraction": 0.2}
+
+
+def _curve(rows):
+    return [[r[c] for c in ("loss", "kl", "sim", "rec", "val_kl")] for r in rows]
+
+
+@pytest.mark.parametrize("stage", ["kl", "two-branch"])
+def test_resume_gives_the_same_curve(data_dir, tmp_path, stage):
+    a, b = tmp_path / "a", tmp_path / "b"
+    if stage == "two-branch":  # both start from the same kl weights
+        for d in (a, b):
+            train(data_dir, d, stage="kl", epochs=1, settings=SMALL, progress=False)
+    straight = train(data_dir, a, stage=stage, epochs=2, settings=SMALL, progress=False)
+    train(data_dir, b, stage=stage, epochs=1, settings=SMALL, progress=False)
+    resumed = train(data_dir, b, stage=stage, epochs=2, resume=True, settings=SMALL, progress=False)
+    assert len(resumed["rows"]) == 2
+    assert _curve(straight["rows"]) == _curve(resumed["rows"])
+    assert read_log(a / f"log_{stage}.csv") == read_log(b / f"log_{stage}.csv")
+    pa, pb = Prior.load(a / "prior.pt"), Prior.load(b / "prior.pt")
+    for (ka, va), (_, vb) in zip(pa.state_dict().items(), pb.state_dict().items(), strict=True):
+        assert np.array_equal(va.numpy(), vb.numpy()), ka
+    if stage == "two-branch":
+        assert all(r["sim"] > 0 and r["rec"] > 0 for r in straight["rows"])
+
+
+def test_kl_decreases(data_dir, tmp_path):
+    r = train(data_dir, tmp_path, stage="kl", epochs=4, settings=SMALL, progress=False)
+    assert r["rows"][-1]["kl"] < r["rows"][0]["kl"]
+
+
+def test_errors(data_dir, tmp_path):
+    with pytest.raises(MoconError, match="run the kl stage"):
+        train(data_dir, tmp_path, stage="two-branch", epochs=1, settings=SMALL, progress=False)
+    with pytest.raises(MoconError, match="no checkpoint"):
+        train(data_dir, tmp_path, stage="kl", epochs=1, resume=True, settings=SMALL, progress=False)
+    with pytest.raises(MoconError, match="unknown stage"):
+        train(data_dir, tmp_path, stage="x", progress=False)
