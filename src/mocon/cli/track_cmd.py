@@ -70,13 +70,16 @@ def track(
         Path | None, typer.Option("--camera", help="Camera JSON (K, R, t, width, height).")
     ] = None,
     sampler: Annotated[
-        str, typer.Option("--sampler", help="uniform | gaussian | cmaes | none (pure PD).")
+        str, typer.Option("--sampler", help="uniform | gaussian | cmaes | prior | none (pure PD).")
     ] = ("uniform"),
     n: Annotated[int | None, typer.Option("-n", help="Samples per frame (N, default 1000).")] = None,
     k: Annotated[int | None, typer.Option("-k", help="Saved states (K, default 20).")] = None,
     trials: Annotated[int, typer.Option("--trials", help="Independent trials (success rate).")] = 1,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the first trial.")] = 0,
     threads: Annotated[int, typer.Option("--threads", help="Simulation threads.")] = 2,
+    prior: Annotated[
+        Path | None, typer.Option("--prior", help="Prior weights for --sampler prior (default: shipped).")
+    ] = None,
     smpl_path: Annotated[
         str | None, typer.Option("--smpl-path", help="SMPL model files (body model smpl).")
     ] = None,
@@ -101,7 +104,12 @@ def track(
     if sampler == "none":
         settings.num_samples = settings.num_saved = 1
         settings.max_restarts = 0
-    smp = make_sampler(sampler)
+    if sampler == "prior":
+        from mocon.prior.sampler import PriorSampler
+
+        smp = PriorSampler(prior)
+    else:
+        smp = make_sampler(sampler)
     body = load_body_model(motion.body_model if motion.body_model in ("free", "smpl") else "free", smpl_path)
     shape = motion.shape if motion.shape.size == body.num_betas else None
 
