@@ -14,10 +14,8 @@ import time
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
-from mocon import config
 from mocon.cli.app import app
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
@@ -33,30 +31,6 @@ def _load_reference(ref: str) -> Motion:
     if is_clip(ref):
         return load_deepmimic(ref, fps=30.0)
     raise MoconError(f"{ref}: no such file (a motion .npz or a DeepMimic clip name)")
-
-
-def _save_trial(result, path: Path) -> None:
-    arrays = {f"diag_{k}": v for k, v in result.diagnostics.items()}
-    arrays.update(
-        states=result.states,
-        success=np.array(result.success),
-        frames_done=np.array(result.frames_done),
-        restarts=np.array(result.restarts),
-        seed=np.array(result.seed),
-    )
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, **arrays)
-
-
-def _load_trial(path: Path):
-    from mocon.control.tracker import TrialResult
-
-    with np.load(path, allow_pickle=False) as z:
-        d = {k: z[k] for k in z.files}
-    diag = {k.removeprefix("diag_"): v for k, v in d.items() if k.startswith("diag_")}
-    return TrialResult(
-        bool(d["success"]), int(d["frames_done"]), int(d["restarts"]), d["states"], diag, int(d["seed"])
-    )
 
 
 @app.command()
@@ -85,13 +59,12 @@ def track(
     ] = None,
 ) -> None:
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
-    from tqdm import tqdm
-
     from mocon.body import load_body_model
     from mocon.control.dynamics import MujocoDynamics
     from mocon.control.samplers import make_sampler
-    from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, TrialState, save_diagnostics
+    from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.kinematic.camera import Camera
+    from mocon.pipeline.tracking import run_tracking
 
     if trials < 1:
         raise MoconError(f"--trials must be >= 1, got {trials}")
@@ -113,7 +86,6 @@ def track(
     body = load_body_model(motion.body_model if motion.body_model in ("free", "smpl") else "free", smpl_path)
     shape = motion.shape if motion.shape.size == body.num_betas else None
 
-    ckpt = out / "checkpoint"
     meta = {
         "reference": str(Path(reference).resolve()) if Path(reference).is_file() else reference,
         "keypoints": None if keypoints is None else str(keypoints.resolve()),
@@ -123,51 +95,13 @@ def track(
         "trials": trials,
         "seed": seed,
     }
-    meta_path = ckpt / "meta.json"
-    if meta_path.is_file():
-        old = json.loads(meta_path.read_text())
-        if old != meta:
-            raise MoconError(
-                f"{out}: holds a checkpoint of another run ({old}); use another -o or delete {ckpt}"
-            )
-    else:
-        with atomic_path(meta_path) as tmp:
-            tmp.write_text(json.dumps(meta, indent=2))
-
     dyn = MujocoDynamics.create(body, shape, nthread=threads, keypoints=kp is not None)
-    every = max(1, int(config.load("control")["checkpoint_every"]))
     try:
-        tracker = Tracker(dyn, smp, settings, camera=cam)
-        tracker._setup(motion, kp)
-        total = tracker.num_frames
-        results = []
         t0 = time.time()
-        for i in range(trials):
-            done_path = ckpt / f"trial_{i}.npz"
-            if done_path.is_file():
-                results.append(_load_trial(done_path))
-                continue
-            state_path = ckpt / "current.npz"
-            resume = TrialState.load(state_path) if state_path.is_file() else None
-            if resume is not None and resume.seed != seed + i:
-                resume = None
-            bar = tqdm(total=total, desc=f"track {sampler} trial {i + 1}/{trials}", unit="frame")
-            bar.update(len(resume.beams) if resume else 1)
-
-            def progress(t: int, _total: int, bar=bar) -> None:
-                bar.n = t
-                bar.refresh()
-
-            def checkpoint(st: TrialState, path=state_path) -> None:
-                if len(st.beams) % every == 0:
-                    st.save(path)
-
-            res = tracker.run_trial(seed + i, progress=progress, checkpoint=checkpoint, resume=resume)
-            bar.close()
-            _save_trial(res, done_path)
-            state_path.unlink(missing_ok=True)
-            results.append(res)
-        result = tracker.finish(results)
+        tracker = Tracker(dyn, smp, settings, camera=cam)
+        result = run_tracking(tracker, motion, kp, out / "checkpoint", meta, trials=trials, seed=seed)
+        results = result.trials
+        total = tracker.num_frames
         result.motion.save(out / "motion.npz")
         save_diagnostics(result.best, out)
         summary = {

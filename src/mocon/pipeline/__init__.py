@@ -1,0 +1,1 @@
+"""Thin pipelines that join the stages: resumable tracking runs, ``capture`` and ``demo``."""
