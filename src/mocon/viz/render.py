@@ -51,6 +51,7 @@ from mocon.motion import Motion
 PHYSICAL_RGBA = (0.90, 0.52, 0.20, 1.0)
 REFERENCE_RGBA = (0.25, 0.50, 0.95, 1.0)
 GHOST_ALPHA = 0.35
+GHOST_SHRINK = 0.96
 _BACKENDS = ("egl", "osmesa")
 
 
@@ -314,11 +315,12 @@ class _Scene:
         scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
 
     @staticmethod
-    def _recolour(scene: mujoco.MjvScene, start: int, rgba: Sequence[float]) -> None:
+    def _recolour(scene: mujoco.MjvScene, start: int, rgba: Sequence[float], shrink: float = 1.0) -> None:
         for i in range(start, scene.ngeom):
             g = scene.geoms[i]
             if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.category == mujoco.mjtCatBit.mjCAT_DYNAMIC:
                 g.rgba[:] = rgba
+                g.size[:] = np.asarray(g.size) * shrink
 
     def render_3d(
         self, width: int, height: int, lookat: np.ndarray, view: ViewOptions, which: str
@@ -338,7 +340,8 @@ class _Scene:
             mujoco.mjv_addGeoms(
                 self.model, self.ref, self.opt, self.pert, mujoco.mjtCatBit.mjCAT_DYNAMIC, r.scene
             )
-            self._recolour(r.scene, start, (*REFERENCE_RGBA[:3], GHOST_ALPHA))
+            # the ghost a hair smaller, so that where the two coincide the physical body is in front
+            self._recolour(r.scene, start, (*REFERENCE_RGBA[:3], GHOST_ALPHA), shrink=GHOST_SHRINK)
         self._flags(r.scene)
         return r.render()
 
