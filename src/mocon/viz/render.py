@@ -31,8 +31,10 @@ interrupted render leaves no file). A progress bar (tqdm, stderr) counts the fra
 
 from __future__ import annotations
 
+import ctypes.util
 import importlib
 import os
+import sys
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -71,7 +73,10 @@ def ensure_gl() -> str:
     if os.environ.get("DISPLAY") and getattr(gl_context, "GLContext", None) is not None:
         return chosen or "glfw"
     errors = []
-    for name in _BACKENDS:
+    order = _BACKENDS if ctypes.util.find_library("EGL") else _BACKENDS[::-1]
+    for name in order:
+        if "OpenGL" not in sys.modules:  # PyOpenGL picks its platform once, at its first import
+            os.environ["PYOPENGL_PLATFORM"] = name
         try:
             mod = importlib.import_module(f"mujoco.{name}")
             ctx = mod.GLContext(16, 16)
