@@ -19,6 +19,8 @@ from mocon.cli import character_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import fit_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import prior_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import detect_cmd  # noqa: E402,F401  isort: skip
+from mocon.cli import motion_prior_cmd  # noqa: E402,F401  isort: skip
+from mocon.cli import capture_cmd  # noqa: E402,F401  isort: skip
 
 
 def main(argv: list[str] | None = None) -> int:

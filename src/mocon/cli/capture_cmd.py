@@ -1,0 +1,69 @@
+"""``mocon capture INPUT -o OUT`` and ``mocon demo``: the main job (see :mod:`mocon.pipeline.capture`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from mocon.cli.app import app
+from mocon.pipeline.capture import CaptureOptions, CaptureResult
+
+Sampler = Annotated[str, typer.Option(help="prior | cmaes | gaussian | uniform | none (pure PD).")]
+Prior = Annotated[Path | None, typer.Option(help="Prior weights (default: the shipped ones).")]
+N = Annotated[int | None, typer.Option("-n", help="Samples per frame N (default 1000).")]
+K = Annotated[int | None, typer.Option("-k", help="Saved states K (default 20).")]
+Trials = Annotated[int, typer.Option(help="Independent tracking trials.")]
+Seed = Annotated[int, typer.Option(help="Seed of the first trial.")]
+Threads = Annotated[int, typer.Option(help="Simulation threads.")]
+NoRender = Annotated[bool, typer.Option("--no-render", help="Skip the video and the report.")]
+DEMO_OUT = Path("out/demo")
+Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bars.")]
+
+
+def _report(res: CaptureResult) -> None:
+    phys = res.metrics["physical (ours)"]
+    shown = " ".join(f"{k}={v:.3g}" for k, v in phys.items())
+    typer.echo(f"{res.out_dir}: frames={res.physical.num_frames} success_rate={res.success_rate:.2f} {shown}")
+    for name, path in res.files.items():
+        typer.echo(f"  {name}: {path}")
+
+
+@app.command()
+def capture(
+    source: Annotated[Path, typer.Argument(help="Video, keypoint file (kp.json/AlphaPose/OpenPose/COCO), "
+                                                "motion npz, wham_output.pkl or hmr4d_results.pt.")],
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")],
+    camera: Annotated[Path | None, typer.Option(help="Camera JSON (K, R, t, width, height).")] = None,
+    fps: Annotated[float | None, typer.Option(help="Frame rate of inputs that carry none.")] = None,
+    max_frames: Annotated[int | None, typer.Option(help="Use only the first frames.")] = None,
+    smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,
+    sampler: Sampler = "prior", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
+    seed: Seed = 0, threads: Threads = 2, no_render: NoRender = False, quiet: Quiet = False,
+) -> None:  # fmt: skip
+    """Capture a physically plausible motion from SOURCE into OUT."""
+    from mocon.pipeline.capture import capture as run
+
+    opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
+                          threads=threads, camera=camera, fps=fps, max_frames=max_frames, smpl_path=smpl_path,
+                          render=not no_render, progress=not quiet)  # fmt: skip
+    _report(run(source, out, opts))
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")] = DEMO_OUT,
+    clip: Annotated[str, typer.Option(help="DeepMimic clip observed by the virtual camera.")] = "walk",
+    sampler: Sampler = "prior", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
+    seed: Seed = 0, threads: Threads = 2, no_render: NoRender = False, quiet: Quiet = False,
+) -> None:  # fmt: skip
+    """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end."""
+    from mocon.pipeline.demo import demo as run
+
+    opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
+                          threads=threads, render=not no_render, progress=not quiet)  # fmt: skip
+    res = run(out, clip=clip, opts=opts)
+    _report(res)
+    if "report" in res.files:
+        typer.echo(f"open {res.files['report']}")

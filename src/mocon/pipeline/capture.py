@@ -1,0 +1,255 @@
+"""``mocon capture``: from a video, 2D keypoints or another estimator's motion to a physical motion.
+
+Stages, each writing its result into the output folder so that a rerun skips what is finished:
+
+1. reference (``reference.npz``): a video is run through the detector (``keypoints.json``) and, like a
+   keypoint file, fitted by the 4-stage kinematic fit (:mod:`mocon.kinematic.fit`); a kinematic motion
+   (our npz, WHAM's ``wham_output.pkl``, GVHMR's ``hmr4d_results.pt``) is taken as it is and set on the
+   ground (:func:`mocon.kinematic.synthetic.place_on_ground`). SMPL betas cannot be carried onto the
+   free body model, so an SMPL motion without SMPL model files is posed with FreeBody's mean shape;
+2. character for the reference's shape and tracking with the sampler (default: the neural prior),
+   resumable in ``checkpoint/`` (:mod:`mocon.pipeline.tracking`);
+3. exports: ``physical.npz`` (SMPL layout), ``physical.bvh``, ``diagnostics.npz``/``.csv``,
+   ``metrics.json``, ``video.mp4`` (reference and physical side by side; over the video frames for video
+   input) and ``report.html``.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mocon.body import load_body_model
+from mocon.body.model import BodyModel
+from mocon.errors import MoconError
+from mocon.fileio import atomic_path
+from mocon.formats.keypoints import KeypointTrack, read_keypoints, write_kp_json
+from mocon.kinematic.camera import Camera
+from mocon.motion import Motion
+
+VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
+MOTION_SUFFIXES = (".npz", ".pkl", ".pt")
+
+
+@dataclass
+class CaptureOptions:
+    """Everything ``mocon capture`` can be told; defaults are the paper's (``config/*.yaml``)."""
+
+    sampler: str = "prior"
+    prior: Path | None = None  # prior weights (default: the shipped ones)
+    num_samples: int | None = None  # N (config default 1000)
+    num_saved: int | None = None  # K (config default 20)
+    trials: int = 1
+    seed: int = 0
+    threads: int = 2
+    camera: Path | None = None
+    fps: float | None = None  # frame rate of inputs that carry none (video, WHAM, GVHMR)
+    max_frames: int | None = None
+    smpl_path: str | None = None
+    fit_iterations_scale: float = 1.0
+    motion_prior: str | None = None  # the fit's motion prior: None (config), 'none', or a weights file
+    render: bool = True
+    progress: bool = True
+
+
+@dataclass
+class CaptureResult:
+    reference: Motion
+    physical: Motion
+    success_rate: float
+    metrics: dict[str, dict[str, float]]
+    out_dir: Path
+    files: dict[str, Path]
+
+
+def _read_motion(path: Path, fps: float) -> Motion:
+    from mocon.formats.estimators import read_gvhmr, read_wham
+
+    if path.suffix == ".pkl":
+        return read_wham(path, fps=fps)
+    if path.suffix == ".pt":
+        return read_gvhmr(path, fps=fps)
+    return Motion.load(path)
+
+
+def _body_for(motion: Motion, opts: CaptureOptions) -> tuple[BodyModel, Motion]:
+    """The body model a reference is posed with, and the reference expressed in it."""
+    if motion.body_model == "smpl" and opts.smpl_path is not None:
+        return load_body_model("smpl", opts.smpl_path, gender=motion.gender), motion
+    body = load_body_model("free")
+    if motion.body_model != "free" or motion.shape.size != body.num_betas:
+        motion = replace(motion, shape=np.zeros(body.num_betas), body_model="free")
+    return body, motion
+
+
+def _camera_for(opts: CaptureOptions, track: KeypointTrack) -> Camera:
+    if opts.camera is not None:
+        return Camera.load(opts.camera)
+    if not (track.width and track.height):
+        raise MoconError(f"{track.source}: no image size in the keypoint file; pass --camera CAMERA.json")
+    return Camera.default_for_image(int(track.width), int(track.height))
+
+
+def _fit_reference(track: KeypointTrack, camera: Camera, body: BodyModel, opts: CaptureOptions) -> Motion:
+    from mocon.kinematic.fit import FitConfig, fit
+    from mocon.kinematic.scene import plane_mesh
+
+    overrides: dict[str, Any] = {}
+    if opts.motion_prior is not None:
+        overrides["motion_prior"] = opts.motion_prior
+    cfg = FitConfig.default(iterations_scale=opts.fit_iterations_scale, **overrides)
+    res = fit(track.keypoints, camera, body, fps=track.fps, scene=plane_mesh(0.0), config=cfg,
+              progress=opts.progress)  # fmt: skip
+    res.motion.source = track.source
+    return res.motion
+
+
+def make_reference(
+    source: Path, out: Path, opts: CaptureOptions
+) -> tuple[Motion, KeypointTrack | None, Camera | None, Path | None]:
+    """Stage 1: (reference motion, keypoint track or None, camera or None, video path or None)."""
+    ref_path, kp_path = out / "reference.npz", out / "keypoints.json"
+    video = source if source.suffix.lower() in VIDEO_SUFFIXES else None
+    is_motion = source.suffix.lower() in MOTION_SUFFIXES and not kp_path.is_file()
+    if not source.exists():
+        raise MoconError(f"{source}: no such file or folder")
+    if is_motion:
+        motion = Motion.load(ref_path) if ref_path.is_file() else _read_motion(source, opts.fps or 30.0)
+        if opts.max_frames:
+            motion = motion.slice(0, opts.max_frames)
+        if not ref_path.is_file():
+            from mocon.kinematic.synthetic import place_on_ground
+
+            body, motion = _body_for(motion, opts)
+            motion = place_on_ground(motion, body)
+            motion.save(ref_path)
+        return motion, None, None, None
+    if video is not None:
+        if kp_path.is_file():
+            track = read_keypoints(kp_path)
+        else:
+            from mocon.kinematic.detect import detect
+
+            track = detect(video, max_frames=opts.max_frames, progress=opts.progress)
+            write_kp_json(kp_path, track)
+    else:
+        track = read_keypoints(source, fps=opts.fps)
+        if opts.max_frames:
+            track = KeypointTrack(track.keypoints[: opts.max_frames], track.fps, track.width, track.height,
+                                  track.source)  # fmt: skip
+    camera = _camera_for(opts, track)
+    if ref_path.is_file():
+        motion = Motion.load(ref_path)
+    else:
+        motion = _fit_reference(track, camera, load_body_model("free"), opts)
+        motion.save(ref_path)
+    return motion, track, camera, video
+
+
+def _sampler(opts: CaptureOptions):
+    if opts.sampler == "prior":
+        from mocon.prior.sampler import PriorSampler
+
+        return PriorSampler(opts.prior)
+    from mocon.control.samplers import make_sampler
+
+    return make_sampler(opts.sampler)
+
+
+def joints_of(motion: Motion, body: BodyModel) -> np.ndarray:
+    """(T, 24, 3) joint positions of a motion posed with ``body``."""
+    from mocon.kinematic.synthetic import pose
+
+    return pose(motion, body).joints.numpy()
+
+
+def capture(
+    source: str | Path,
+    out_dir: str | Path,
+    opts: CaptureOptions | None = None,
+    ground_truth: Motion | None = None,
+) -> CaptureResult:
+    """Run the whole capture of ``source`` into ``out_dir`` (resumable; see the module docstring)."""
+    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
+    from mocon.formats.bvh import write_bvh
+    from mocon.pipeline.tracking import run_tracking
+    from mocon.viz.report import metrics_row
+
+    opts = opts or CaptureOptions()
+    src, out = Path(source), Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    reference, track, camera, video = make_reference(src, out, opts)
+    body, reference = _body_for(reference, opts)
+
+    kp = None
+    if track is not None and camera is not None:
+        n = min(reference.num_frames, track.num_frames)
+        reference = reference.slice(0, n)
+        kp = Keypoints2D(track.keypoints[:n, :, :2], track.keypoints[:n, :, 2])
+    settings = TrackSettings.from_config(num_samples=opts.num_samples, num_saved=opts.num_saved)
+    meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
+            "k": settings.num_saved, "trials": opts.trials, "seed": opts.seed,
+            "prior": None if opts.prior is None else str(opts.prior)}  # fmt: skip
+    dyn = MujocoDynamics.create(body, reference.shape, nthread=opts.threads, keypoints=kp is not None)
+    try:
+        tracker = Tracker(dyn, _sampler(opts), settings, camera=camera)
+        result = run_tracking(tracker, reference, kp, out / "checkpoint", meta, opts.trials, opts.seed,
+                              progress=opts.progress)  # fmt: skip
+    finally:
+        dyn.close()
+    physical = result.motion
+    reference30 = tracker.ref
+    files = {"reference": out / "reference.npz", "physical": out / "physical.npz",
+             "bvh": out / "physical.bvh", "metrics": out / "metrics.json"}  # fmt: skip
+    physical.save(files["physical"])
+    rest = body.rest_joints(body.zero_shape().new_tensor(physical.shape)).detach().numpy()
+    write_bvh(files["bvh"], physical, rest)
+    save_diagnostics(result.best, out)
+
+    gt_joints = None
+    if ground_truth is not None:
+        gt_body, gt = _body_for(ground_truth.resample(reference30.fps), opts)
+        gt_joints = joints_of(gt, gt_body)
+    ref_joints, phys_joints = joints_of(reference30, body), joints_of(physical, body)
+    n = min(len(ref_joints), len(phys_joints), len(gt_joints) if gt_joints is not None else 10**9)
+    gt_n = None if gt_joints is None else gt_joints[:n]
+    rows = {
+        "kinematic reference": metrics_row(ref_joints[:n], reference30.fps, gt_n),
+        "physical (ours)": metrics_row(phys_joints[:n], physical.fps, gt_n),
+    }
+    if gt_n is not None:
+        rows["ground truth"] = metrics_row(gt_n, reference30.fps, gt_n)
+    summary = {"success_rate": result.success_rate, "frames": physical.num_frames,
+               "frames_reference": reference30.num_frames, "sampler": opts.sampler, "rows": rows}  # fmt: skip
+    with atomic_path(files["metrics"]) as tmp:
+        tmp.write_text(json.dumps(summary, indent=2) + "\n")
+
+    if opts.render:
+        files |= render_outputs(out, body, reference30, physical, video, camera, rows, summary, opts)
+    return CaptureResult(reference30, physical, result.success_rate, rows, out, files)
+
+
+def render_outputs(
+    out: Path, body: BodyModel, reference: Motion, physical: Motion, video: Path | None,
+    camera: Camera | None, rows: dict[str, dict[str, float]], summary: dict[str, Any], opts: CaptureOptions,
+) -> dict[str, Path]:
+    """Stage 3's pictures: ``video.mp4`` and ``report.html`` with its plots."""
+    from mocon.character import build_character
+    from mocon.viz.plots import standard_plots
+    from mocon.viz.render import render_side_by_side
+    from mocon.viz.report import write_report
+
+    character = build_character(body, physical.shape)
+    video_path = out / "video.mp4"
+    render_side_by_side(character, reference, physical, video_path, video_frames=video,
+                        camera=camera if video is not None else None, progress=opts.progress)  # fmt: skip
+    rest = body.rest_joints(body.zero_shape().new_tensor(physical.shape)).detach().numpy()
+    plots = standard_plots({"reference": reference, "physical": physical}, rest)
+    info = {k: v for k, v in summary.items() if k != "rows"}
+    report = write_report(out, rows, plots, video_path.name, info=info)
+    return {"video": video_path, "report": Path(report)}
