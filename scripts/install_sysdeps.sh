@@ -6,12 +6,15 @@
 #   libosmesa6               the OSMesa fallback (MUJOCO_GL=osmesa)
 #   chromium                 headless browser that the report test opens the HTML report in
 #
+# Extra package names given as arguments are installed too (make test adds opencv-doc: the sample
+# images and video the detector tests read).
+#
 # Idempotent: packages already installed are skipped, and nothing runs when all are there. It calls
 # apt-get only as root; otherwise it names what is missing and exits non-zero (set
 # MOCON_SYSDEPS_OPTIONAL=1 to only warn). MP4 encoding needs no system package (PyAV ships FFmpeg).
 set -euo pipefail
 
-PACKAGES=(libegl1 libgl1-mesa-dri libosmesa6 chromium)
+PACKAGES=(libegl1 libgl1-mesa-dri libosmesa6 chromium "$@")
 
 missing=()
 for pkg in "${PACKAGES[@]}"; do
