@@ -1,0 +1,85 @@
+import json
+
+import joblib
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from mocon.body import load_body_model
+from mocon.cli import main
+from mocon.formats.deepmimic import load_deepmimic
+from mocon.formats.keypoints import write_kp_json
+from mocon.formats.retarget import Y_UP_TO_Z_UP
+from mocon.kinematic.synthetic import observe, place_on_ground
+from mocon.motion import Motion
+from mocon.pipeline.capture import CaptureOptions, capture
+
+FRAMES = 8
+
+
+@pytest.fixture(scope="module")
+def truth() -> Motion:
+    body = load_body_model("free")
+    return place_on_ground(load_deepmimic("walk", fps=30.0).slice(0, FRAMES), body)
+
+
+def _small(**kw) -> CaptureOptions:
+    return CaptureOptions(sampler="uniform", num_samples=40, num_saved=4, fit_iterations_scale=0.2,
+                          motion_prior="none", progress=False, **kw)  # fmt: skip
+
+
+def test_capture_keypoint_file_writes_every_output_and_resumes(tmp_path, truth):
+    body = load_body_model("free")
+    obs = observe(truth, body, seed=1)
+    kp = tmp_path / "kp.json"
+    write_kp_json(kp, obs.track())
+    cam = tmp_path / "cam.json"
+    obs.camera.save(cam)
+    out = tmp_path / "out"
+    res = capture(kp, out, _small(camera=cam), ground_truth=truth)
+    for name in ("reference.npz", "physical.npz", "physical.bvh", "metrics.json", "video.mp4",
+                 "report.html", "diagnostics.csv"):  # fmt: skip
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+    phys = Motion.load(out / "physical.npz")
+    assert phys.num_frames == res.physical.num_frames >= 2 and phys.fps == 30.0
+    summary = json.loads((out / "metrics.json").read_text())
+    rows = summary["rows"]
+    assert set(rows) == {"kinematic reference", "physical (ours)", "ground truth"}
+    assert rows["ground truth"]["mpjpe"] == pytest.approx(0.0, abs=1e-6)
+    assert 0 < rows["kinematic reference"]["mpjpe"] < 400
+    html = (out / "report.html").read_text()
+    assert "video.mp4" in html and "<table" in html
+    # a rerun resumes: the finished reference and trial are reused, not recomputed
+    stamp = (out / "reference.npz").stat().st_mtime_ns
+    again = capture(kp, out, _small(camera=cam, render=False), ground_truth=truth)
+    assert (out / "reference.npz").stat().st_mtime_ns == stamp
+    np.testing.assert_array_equal(again.physical.poses, res.physical.poses)
+
+
+def test_capture_wham_pickle_through_the_cli(tmp_path, truth):
+    # the clip as WHAM would write it: SMPL axis-angles in a Y-up world
+    poses = truth.poses.copy()
+    to_y_up = Rotation.from_matrix(Y_UP_TO_Z_UP.T)
+    poses[:, 0] = (to_y_up * Rotation.from_rotvec(poses[:, 0])).as_rotvec()
+    wham = {0: {"pose_world": poses.reshape(FRAMES, 72), "trans_world": truth.trans @ Y_UP_TO_Z_UP,
+                "betas": np.zeros((FRAMES, 10)), "frame_ids": np.arange(FRAMES)}}  # fmt: skip
+    path = tmp_path / "wham_output.pkl"
+    joblib.dump(wham, path)
+    out = tmp_path / "out"
+    code = main(["capture", str(path), "-o", str(out), "--sampler", "uniform", "-n", "40", "-k", "4",
+                 "--no-render", "--quiet", "--fps", "30"])  # fmt: skip
+    assert code == 0
+    ref = Motion.load(out / "reference.npz")
+    assert ref.num_frames == FRAMES and ref.body_model == "free"
+    # same rotations as the clip (the world change is undone), set on the ground
+    np.testing.assert_allclose(
+        Rotation.from_rotvec(ref.poses[:, 0]).as_matrix(), Rotation.from_rotvec(truth.poses[:, 0]).as_matrix(),
+        atol=1e-9,
+    )
+    assert Motion.load(out / "physical.npz").num_frames >= 2
+
+
+def test_capture_bad_input_is_a_clear_error(tmp_path, capsys):
+    code = main(["capture", str(tmp_path / "nope.mp4"), "-o", str(tmp_path / "out"), "--quiet"])
+    assert code == 2
+    assert "nope.mp4: no such file" in capsys.readouterr().err
