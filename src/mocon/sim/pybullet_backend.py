@@ -58,6 +58,7 @@ from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
 NUM_MOVABLE = len(MOVABLE_JOINTS)
 RAW_DIM = 13 + 7 * NUM_MOVABLE  # com pos 3, base quat xyzw 4, com vel 3, base ang vel 3, joints 17 x (4 + 3)
+JV = 13 + 4 * NUM_MOVABLE  # where the joint velocities start in a raw state
 ANKLES = ("left_ankle", "right_ankle")  # links carrying the feet, in FrameBatch.foot_contact order
 
 
@@ -339,8 +340,16 @@ class BulletWorld:
         )
 
     def restore(self, state_id: int) -> None:
-        """``restoreState`` and re-disable the motors (restoreState does not restore motor settings)."""
-        self.p.restoreState(state_id, physicsClientId=self.cid)
+        """``restoreState`` of a snapshot without contact history, and re-disable the motors.
+
+        restoreState does not restore motor settings, and it does not delete the contact manifolds
+        (warm-start impulses) that the snapshot lacks: the body is first lifted out of reach so that
+        collision detection drops them. Snapshots are taken before any contact step, so a restored
+        state carries no history and a candidate's result does not depend on earlier ones."""
+        p, c = self.p, self.cid
+        p.resetBasePositionAndOrientation(self.body, [0.0, 0.0, 1e3], [0.0, 0.0, 0.0, 1.0], physicsClientId=c)
+        p.performCollisionDetection(physicsClientId=c)
+        p.restoreState(state_id, physicsClientId=c)
         self.disable_motors()
 
     def set_raw(self, raw: np.ndarray, qpos: np.ndarray | None = None) -> None:
@@ -418,7 +427,8 @@ class BulletWorld:
 
     def probe_external(self, state_id: int, target: np.ndarray) -> np.ndarray:
         """The joint-space external force at saved state ``state_id``, from one probe step towards
-        ``target`` (then the state is restored): the first-step estimate of stable PD."""
+        ``target`` (then the state is restored): the first-step estimate of stable PD. The frame
+        probes with the start's own pose, so the estimate does not depend on the candidates."""
         if self.pd == "explicit":
             return np.zeros(57)
         self.restore(state_id)
@@ -498,7 +508,8 @@ class BulletWorld:
                 if k not in saved:
                     self.set_raw(starts[k], qpos[k])
                     saved[k] = p.saveState(physicsClientId=c)
-                    f_start[k] = self.probe_external(saved[k], targets[i])
+                    hold = _quat_xyzw_to_rotvec(starts[k][13:JV].reshape(NUM_MOVABLE, 4)).reshape(-1)
+                    f_start[k] = self.probe_external(saved[k], hold)
                 self.restore(saved[k])
                 self.reset_pd_memory(f_start[k])
                 for _ in range(self.substeps):
@@ -738,7 +749,9 @@ class PyBulletSimulator:
             res = {key: np.concatenate([r[key] for r in parts]) for key in ("raw", "contact", "valid")}
         return self._frame_batch(res["raw"], res["contact"], res["valid"], k, n)
 
-    def _frame_batch(self, raw: np.ndarray, contact: np.ndarray, valid: np.ndarray, k: int, n: int) -> FrameBatch:
+    def _frame_batch(
+        self, raw: np.ndarray, contact: np.ndarray, valid: np.ndarray, k: int, n: int
+    ) -> FrameBatch:
         if not valid.all():
             # Invalid candidates get a finite placeholder (the rest pose at rest), as in MuJoCo.
             raw = raw.copy()
