@@ -118,7 +118,7 @@ def test_pinhole_camera_frustum_matches_projection(char):
     checked = 0
     for name in ("pelvis", "left_wrist", "right_wrist"):  # spheres in view
         g = model.geom(name).id
-        ys, xs = np.nonzero((seg[..., 0] == g) & (seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM))
+        ys, xs = np.nonzero((seg[..., 0] == g) & (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)))
         assert xs.size > 30, name
         u, v = cam.project(scene.phys.geom_xpos[g])
         assert abs(xs.mean() + 0.5 - u) < 1.5 and abs(ys.mean() + 0.5 - v) < 1.5, name

@@ -363,7 +363,7 @@ class _Scene:
             seg = r.render()
         finally:
             r.disable_segmentation_rendering()
-        mask = (seg[..., 1] == mujoco.mjtObj.mjOBJ_GEOM) & np.isin(seg[..., 0], self.char_geoms)
+        mask = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], self.char_geoms)
         a = (alpha * mask)[..., None]
         return (frame.astype(np.float32) * (1 - a) + rgb.astype(np.float32) * a + 0.5).astype(np.uint8)
 
