@@ -72,10 +72,8 @@ def test_capture_wham_pickle_through_the_cli(tmp_path, truth):
     ref = Motion.load(out / "reference.npz")
     assert ref.num_frames == FRAMES and ref.body_model == "free"
     # same rotations as the clip (the world change is undone), set on the ground
-    np.testing.assert_allclose(
-        Rotation.from_rotvec(ref.poses[:, 0]).as_matrix(), Rotation.from_rotvec(truth.poses[:, 0]).as_matrix(),
-        atol=1e-9,
-    )
+    got, want = (Rotation.from_rotvec(m.poses[:, 0]).as_matrix() for m in (ref, truth))
+    np.testing.assert_allclose(got, want, atol=1e-9)
     assert Motion.load(out / "physical.npz").num_frames >= 2
 
 
