@@ -4,7 +4,11 @@ Each clip is retargeted onto FreeBody, put on the ground, seen by a virtual came
 Gaussian pixel noise and random drop-outs, and fitted with the shipped 4-stage configuration (ground
 plane interaction term in stage 4). Prints one line per clip and the mean.
 
-    python experiments/fit_synthetic.py --clips walk run jump --frames 45 --noise 2 --iterations-scale 1
+    python experiments/fit_synthetic.py --clips walk run jump --frames 45 --noise 2 --iterations-scale 1 \
+        --motion-prior default none
+
+``--motion-prior`` lists the variants to compare: ``default`` (the shipped latent motion prior, trained
+without walk, run and jump), ``none`` (pose-space prior ``||theta||^2``) or a weights path.
 """
 
 from __future__ import annotations
@@ -33,10 +37,20 @@ def main() -> None:
     ap.add_argument("--sdf-resolution", type=int, default=128)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--no-scene", action="store_true", help="no ground-plane interaction term")
+    ap.add_argument("--motion-prior", nargs="+", default=["default", "none"], help="variants to compare")
+    ap.add_argument("--latent-prior-scale", type=float, default=None)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     body = load_body_model("free")
     cfg = FitConfig.default(iterations_scale=args.iterations_scale, sdf_resolution=args.sdf_resolution)
+    if args.latent_prior_scale is not None:
+        cfg.latent_prior_scale = args.latent_prior_scale
+    for variant in args.motion_prior:
+        print(f"--- motion prior: {variant}")
+        run_variant(args, body, cfg, variant)
+
+
+def run_variant(args, body, cfg, variant: str) -> None:
     rows = []
     for name in args.clips:
         m = load_deepmimic(name, fps=30.0).slice(0, args.frames)
@@ -50,6 +64,7 @@ def main() -> None:
             scene=None if args.no_scene else plane_mesh(0.0),
             config=cfg,
             progress=False,
+            motion_prior=variant,
         )
         dt = time.perf_counter() - t
         ji = synthetic.pose(res.init, body).joints.numpy()

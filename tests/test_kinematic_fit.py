@@ -11,7 +11,7 @@ from mocon.errors import MoconError
 from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
 from mocon.kinematic import synthetic
 from mocon.kinematic.fit import FitConfig, fit, foot_points
-from mocon.kinematic.scene import Stairs
+from mocon.kinematic.scene import Stairs, terrain_height, terrain_mesh
 from mocon.motion import Motion
 from test_kinematic_helpers import body_model, clip
 
@@ -40,8 +40,10 @@ def test_synthetic_observation_has_noise_and_dropouts(body, walk_obs):
     assert 1.0 < err.mean() < 4.0
 
 
-def test_fit_beats_its_initialisation(body, walk_obs):
-    res = fit(walk_obs, walk_obs.camera, body, config=FitConfig.default(iterations_scale=0.5), progress=False)
+@pytest.mark.parametrize("prior", ["default", "none"])  # latent motion prior / pose-space prior
+def test_fit_beats_its_initialisation(body, walk_obs, prior):
+    cfg = FitConfig.default(iterations_scale=0.5)
+    res = fit(walk_obs, walk_obs.camera, body, config=cfg, progress=False, motion_prior=prior)
     ji = synthetic.pose(res.init, body).joints.numpy()
     jf = synthetic.pose(res.motion, body).joints.numpy()
     gt = walk_obs.joints
@@ -52,23 +54,36 @@ def test_fit_beats_its_initialisation(body, walk_obs):
 
 
 def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(body):
-    st = Stairs(step_height=0.15, step_depth=0.3, num_steps=3, landing_depth=3.0)
+    # The simulator's stairs (mocon.sim.terrain.Stairs, one source of truth): three 0.15 m steps with
+    # 0.8 m treads climbing along +Y; the walk (along +X) on the top tread, 0.45 m above the floor.
+    st = Stairs(height=0.15, depth=0.8, count=3, width=3.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
+    height = terrain_height(st)
     m = clip("walk", 30)
-    top = st.start + st.num_steps * st.step_depth
-    m = synthetic.place_on_ground(m, body, st.height, offset=(0.0, top + 0.6 - m.trans[:, 1].mean()))
+    m = synthetic.place_on_ground(m, body, height, offset=(-m.trans[:, 0].mean(), 2.0 - m.trans[:, 1].mean()))
+    assert np.allclose(height(m.trans[:, 0], m.trans[:, 1]), 0.45)
     obs = synthetic.observe(m, body, noise_px=2.0, dropout=0.05)
     cfg = FitConfig.default(sdf_resolution=64)
     scores = {}
     for inter in (False, True):
-        r = fit(obs, obs.camera, body, scene=st.mesh(), config=cfg, progress=False, interaction=inter)
+        r = fit(
+            obs,
+            obs.camera,
+            body,
+            scene=terrain_mesh(st),
+            config=cfg,
+            progress=False,
+            interaction=inter,
+            motion_prior="none",
+        )
         out = synthetic.pose(r.motion, body)
         sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
         j = out.joints.numpy()
-        scores[inter] = (foot_height_error(j, obs.joints), ground_penetration(sole, st.height))
-    # With the shape held near the mean (shape_prior_scale 1000) the term removes penetration but
-    # leaves e_fz about unchanged on this clip (measured 25.4 -> 27.2 mm); see the report in README.
-    assert scores[True][1] < 0.5 * scores[False][1]
-    assert scores[True][0] < scores[False][0] + 5.0
+        scores[inter] = (foot_height_error(j, obs.joints), ground_penetration(sole, height))
+    # Pose-space prior (motion_prior="none"), lower-foot contact: measured e_fz 25.4 -> 17.0 mm,
+    # penetration 14.7 -> 0.2 mm. With the latent motion prior the fit has ~0 penetration without the
+    # term and the term does not lower e_fz there (18.7 -> 27.9 mm): see README.
+    assert scores[True][1] < 0.3 * scores[False][1]
+    assert scores[True][0] < scores[False][0] - 4.0
 
 
 def test_bad_keypoints_raise(body, walk_obs):

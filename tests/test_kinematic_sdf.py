@@ -2,17 +2,21 @@ import numpy as np
 import pytest
 import torch
 
-from mocon.kinematic.scene import Stairs, plane_mesh
+from mocon.kinematic.scene import Stairs, plane_mesh, stairs_terrain, terrain_height, terrain_mesh
 from mocon.kinematic.sdf import SceneSDF, geman_mcclure
 
 
-def test_stairs_mesh_is_watertight_with_the_right_volume_and_heights():
-    st = Stairs(step_height=0.2, step_depth=0.3, num_steps=3, width=2.0, floor_depth=1.0, landing_depth=1.0)
-    mesh = st.mesh()
-    assert mesh.is_watertight and mesh.is_volume
-    area = 0.3 * 0.2 * (1 + 2 + 3) + 1.0 * 0.6 + (1.0 + 0.9 + 1.0) * st.thickness
-    assert mesh.volume == pytest.approx(area * 2.0)
-    assert np.allclose(st.height(np.zeros(4), np.array([-0.5, 0.1, 0.7, 3.0])), [0.0, 0.2, 0.6, 0.6])
+def test_stairs_mesh_is_the_simulators_steps_with_the_right_volume_and_heights():
+    st = Stairs(height=0.2, depth=0.3, count=3, width=2.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
+    steps = st.to_trimesh()  # the boxes of the MJCF geoms
+    assert len(steps.faces) == 3 * 12
+    assert steps.volume == pytest.approx(0.3 * 0.2 * (1 + 2 + 3) * 2.0)
+    lo, hi = steps.bounds
+    assert np.allclose(lo, [-1.0, 0.0, 0.0]) and np.allclose(hi, [1.0, 0.9, 0.6])
+    assert len(terrain_mesh(st).faces) == len(stairs_terrain(st).to_trimesh().faces) == 4 * 12
+    h = terrain_height(st)
+    assert np.allclose(h(np.zeros(5), np.array([-0.5, 0.1, 0.7, 3.0, 0.35])), [0.0, 0.2, 0.6, 0.0, 0.4])
+    assert np.allclose(h(np.array([1.2]), np.array([0.5])), [0.0])  # beside the flight
 
 
 def test_mesh_sdf_matches_plane_and_stairs_geometry():
@@ -22,10 +26,11 @@ def test_mesh_sdf_matches_plane_and_stairs_geometry():
     pts = np.array([[0.1, 0.2, 0.3], [0.0, 0.0, -0.05], [0.3, -0.2, 0.02]])
     assert np.allclose(plane.sample_numpy(pts), pts[:, 2], atol=1e-6)
     assert np.allclose(exact.sample_numpy(pts), pts[:, 2], atol=1e-9)
-    st = Stairs(step_height=0.2, step_depth=0.3, num_steps=3)
-    sdf = SceneSDF.from_mesh(st.mesh(), bounds=bounds, resolution=49)
-    on_tread = np.array([[0.0, 0.45, 0.5], [0.0, 0.45, 0.35], [0.0, 1.3, 0.7], [0.0, -0.5, 0.1]])
-    assert np.allclose(sdf.sample_numpy(on_tread), [0.1, -0.05, 0.1, 0.1], atol=0.01)
+    st = Stairs(height=0.2, depth=0.3, count=3, width=3.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
+    sdf = SceneSDF.from_mesh(terrain_mesh(st), bounds=bounds, resolution=49)
+    pts = np.array([[0.0, 0.45, 0.5], [0.0, 0.45, 0.35], [0.0, 0.75, 0.7], [0.0, -0.5, 0.1], [0.0, 1.3, 0.1]])
+    # on/below a tread, above the top step, over the floor in front, over the floor behind the flight
+    assert np.allclose(sdf.sample_numpy(pts), [0.1, -0.05, 0.1, 0.1, 0.1], atol=0.01)
 
 
 def test_sampling_is_differentiable_and_extends_outside_the_box():

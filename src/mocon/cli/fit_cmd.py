@@ -4,8 +4,12 @@ Keypoints: our ``kp.json``, AlphaPose / OpenPose / COCO JSON (via :mod:`mocon.fo
 an ``.npy`` / ``.npz`` array (T, 17, 3) of x, y, confidence (npz key ``keypoints``, optional ``fps``).
 Camera: ``--camera cam.json`` (see :mod:`mocon.kinematic.camera`), else the default camera for the
 image size (``--width``/``--height`` or the track's), 1 m above the ground looking along +Y.
-Scene for the stage-4 interaction term: ``--scene MESH``, ``--stairs HEIGHT,DEPTH,COUNT``, else the
-ground plane ``z = --ground`` (``--no-scene`` turns the term off). The output is written atomically.
+Scene for the stage-4 interaction term: ``--scene MESH``, ``--stairs HEIGHT,DEPTH,COUNT`` (the
+simulator's :class:`mocon.sim.terrain.Stairs` with its default placement, on a floor at ``z = 0``), else
+the ground plane ``z = --ground`` (``--no-scene`` turns the term off).
+Pose prior: ``--motion-prior`` ``default`` (the shipped latent motion VAE; the fit optimises its per-frame
+latent), a weights file from ``mocon motion-prior-train``, or ``none`` (pose-space prior ``||theta||^2``).
+The output is written atomically.
 """
 
 from __future__ import annotations
@@ -56,7 +60,7 @@ def _parse_stairs(text: str):
 
     try:
         h, d, n = text.split(",")
-        return Stairs(step_height=float(h), step_depth=float(d), num_steps=int(n))
+        return Stairs(height=float(h), depth=float(d), count=int(n))
     except ValueError:
         raise MoconError(f"--stairs wants HEIGHT,DEPTH,COUNT (e.g. 0.15,0.3,4), got {text!r}") from None
 
@@ -77,6 +81,9 @@ def fit(
     iterations_scale: Annotated[float, typer.Option(help="Multiply every stage's iterations.")] = 1.0,
     sdf_resolution: Annotated[int | None, typer.Option(help="SDF grid points per axis (256).")] = None,
     body_model: Annotated[str, typer.Option(help="Body model id.")] = "free",
+    motion_prior: Annotated[
+        str | None, typer.Option(help="Motion-prior weights .pt, 'default' (shipped) or 'none'.")
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Fit a reference motion (pose, global rotation/translation, one shape) to 2D keypoints."""
@@ -84,7 +91,7 @@ def fit(
     from mocon.kinematic.camera import Camera
     from mocon.kinematic.fit import FitConfig, check_keypoints
     from mocon.kinematic.fit import fit as run_fit
-    from mocon.kinematic.scene import load_mesh, plane_mesh
+    from mocon.kinematic.scene import load_mesh, plane_mesh, terrain_mesh
 
     if sum(x is not None for x in (scene, stairs)) + no_scene > 1:
         raise MoconError("give at most one of --scene, --stairs, --no-scene")
@@ -104,10 +111,14 @@ def fit(
     elif scene is not None:
         mesh = load_mesh(str(scene))
     elif stairs is not None:
-        mesh = _parse_stairs(stairs).mesh()
+        mesh = terrain_mesh(_parse_stairs(stairs))
     else:
         mesh = plane_mesh(ground)
-    overrides = {} if sdf_resolution is None else {"sdf_resolution": int(sdf_resolution)}
+    overrides: dict[str, Any] = {} if sdf_resolution is None else {"sdf_resolution": int(sdf_resolution)}
+    if motion_prior is not None:
+        if motion_prior.lower() not in ("none", "default") and not Path(motion_prior).is_file():
+            raise MoconError(f"--motion-prior {motion_prior}: no such weights file (or 'none', 'default')")
+        overrides["motion_prior"] = motion_prior
     cfg = FitConfig.default(iterations_scale=iterations_scale, **overrides)
     body = load_body_model(body_model)
     res = run_fit(

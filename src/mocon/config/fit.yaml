@@ -2,7 +2,8 @@
 # estimation", eqs. 1-4; supplement Table "The loss weights of kinematic optimization in each stage").
 # The four stages differ only in their weights; each runs `iterations` L-BFGS iterations on all
 # variables (per-frame body pose, global rotation and translation; one shape for the sequence).
-# The paper's "latent prior" acts here on the body-joint axis-angles (no motion VAE): see pose_prior.
+# The paper's "latent prior" weight (pose_prior below) multiplies ||z_t||^2 of the motion VAE's latent
+# when prior.motion_prior is set, else ||theta_t||^2 of the body-joint axis-angles: see prior.
 stages:
   - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30}
   - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30}
@@ -33,6 +34,15 @@ prior:
   # FreeBody's shape drifts (limb proportions absorb 2D error; walk, 3x iterations: MPJPE 167 mm with
   # 1, 46 mm with 1000), so the shape is held near the mean unless the data insist.
   shape_prior_scale: 1000.0
+  # Latent motion prior (mocon.kinematic.motion_prior): "default" = the shipped weights
+  # (kinematic/data/motion_prior.pt), a path to other weights, or "none" for the pose-space prior.
+  # With it the fit optimises the per-frame latent z (initialised by encoding the initial poses); the
+  # stages' pose_prior weight times latent_prior_scale multiplies sum_t ||z_t||^2 and the smooth weight
+  # the second difference of z.
+  motion_prior: default
+  # Measured (experiments/fit_synthetic.py, walk/run/jump, 45 frames, ground term): MPJPE / PA-MPJPE mean
+  # 87.9 / 71.0 mm with 0.1, 91.3 / 68.6 with 1.0, 98.8 / 73.9 without the motion prior.
+  latent_prior_scale: 0.1
 
 interaction:
   # Geman-McClure rho(d) = d^2 / (d^2 + sigma^2) on the scene SDF at the sole points (metres).
@@ -40,6 +50,11 @@ interaction:
   # True: per foot and frame only the lower of its heel and toe sole points enters the term (the
   # foot's contact point), so a heel lifted at toe-off or a toe at heel strike is not pulled down.
   lowest_point_per_foot: true
+  # True: per frame only the lower foot's contact point enters the term, so the swing foot of a walk is
+  # left free (Geman-McClure alone still pulled it: at 5 cm its gradient x 4500 dwarfs the data term's).
+  # Stairs test (walk on a 0.45 m tread, experiments in tests/test_kinematic_fit.py): e_fz without the
+  # term 25.4 mm; with it, both feet 27.3 mm (penetration 14.7 -> 0.8 mm), lower foot only 17.0 mm (0.2 mm).
+  lowest_foot_only: true
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
   # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.

@@ -30,6 +30,7 @@ Frames without confident torso keypoints take the depth and pelvis of their near
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
@@ -46,6 +47,7 @@ from mocon.body.model import BodyModel, BodyOutput
 from mocon.body.skeleton import NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
+from mocon.kinematic.motion_prior import MotionVAE, load_prior
 from mocon.kinematic.sdf import SceneSDF, geman_mcclure
 from mocon.motion import Motion
 
@@ -81,8 +83,11 @@ class FitConfig:
     trans_scale: float = 10.0
     pose_prior_scale: float = 1.0
     shape_prior_scale: float = 1.0
+    motion_prior: str = "default"
+    latent_prior_scale: float = 1.0
     sigma: float = 0.05
     lowest_point_per_foot: bool = True
+    lowest_foot_only: bool = False
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
@@ -345,26 +350,56 @@ def scene_sdf_for(scene: trimesh.Trimesh | SceneSDF, feet: np.ndarray, cfg: FitC
     return SceneSDF.from_mesh(scene, bounds=bounds, resolution=cfg.sdf_resolution)
 
 
-class _Problem:
-    """The variables and the loss of eq. 1 for one sequence."""
+def resolve_motion_prior(spec: MotionVAE | str | os.PathLike[str] | None) -> MotionVAE | None:
+    """``"default"``: the shipped weights; ``"none"`` / ``None``: no motion prior; else a weights path."""
+    if spec is None or isinstance(spec, MotionVAE):
+        return spec
+    text = str(spec)
+    if text.lower() == "none":
+        return None
+    return load_prior(None if text.lower() == "default" else text, dtype=torch.float64)
 
-    def __init__(self, kp, conf, camera, body, poses0, trans0, shape0, cfg: FitConfig) -> None:
+
+class _Problem:
+    """The variables and the loss of eq. 1 for one sequence.
+
+    Without a motion prior the body pose variable is ``theta`` itself (pose prior ``||theta||^2``);
+    with one it is the per-frame latent ``z`` (initialised by encoding the initial poses), the pose is
+    its decoding and the prior and smoothness terms act on ``z`` (eq. 3).
+    """
+
+    def __init__(
+        self, kp, conf, camera, body, poses0, trans0, shape0, cfg: FitConfig, prior: MotionVAE | None = None
+    ) -> None:
         dt = cfg.torch_dtype
-        self.cfg, self.camera, self.body = cfg, camera, body
+        self.cfg, self.camera, self.body, self.prior = cfg, camera, body, prior
         self.target = torch.as_tensor(kp[..., :2], dtype=dt)
         self.conf = torch.as_tensor(conf, dtype=dt)
         self.root = torch.as_tensor(poses0[:, 0], dtype=dt).clone().requires_grad_(True)
-        self.theta = torch.as_tensor(poses0[:, 1:], dtype=dt).clone().requires_grad_(True)
+        theta0 = torch.as_tensor(poses0[:, 1:], dtype=dt)
+        if prior is None:
+            self.pose_var = theta0.clone().requires_grad_(True)
+        else:
+            self.prior = prior.to(dt)
+            with torch.no_grad():
+                z0 = self.prior.encode_poses(theta0)
+            self.pose_var = z0.clone().requires_grad_(True)
         self.trans = torch.as_tensor(trans0, dtype=dt).clone().requires_grad_(True)
         self.shape = torch.as_tensor(shape0, dtype=dt).clone().requires_grad_(True)
         self.sdf: SceneSDF | None = None
 
     @property
     def params(self) -> list[torch.Tensor]:
-        return [self.root, self.theta, self.trans, self.shape]
+        return [self.root, self.pose_var, self.trans, self.shape]
 
-    def forward(self) -> BodyOutput:
-        return self.body(torch.cat([self.root[:, None], self.theta], dim=1), self.trans, self.shape)
+    @property
+    def theta(self) -> torch.Tensor:
+        """(T, 23, 3) body axis-angles."""
+        return self.pose_var if self.prior is None else self.prior.decode_poses(self.pose_var)
+
+    def forward(self, theta: torch.Tensor | None = None) -> BodyOutput:
+        theta = self.theta if theta is None else theta
+        return self.body(torch.cat([self.root[:, None], theta], dim=1), self.trans, self.shape)
 
     def terms(self, stage: Stage) -> dict[str, torch.Tensor]:
         cfg = self.cfg
@@ -372,15 +407,15 @@ class _Problem:
         r2 = ((self.camera.project_torch(out.keypoints) - self.target) ** 2).sum(-1)
         terms = {
             "data": (self.conf * _gmof(r2, cfg.gmof_sigma_px)).sum(),
-            "pose_prior": (self.theta**2).sum(),
+            "pose_prior": (self.pose_var**2).sum(),  # ||theta||^2, or ||z||^2 with the motion prior
             "shape_prior": (self.shape**2).sum(),
         }
         smooth = torch.zeros((), dtype=r2.dtype)
-        if self.theta.shape[0] >= 3:
+        if self.pose_var.shape[0] >= 3:
             d2 = lambda x: x[2:] - 2 * x[1:-1] + x[:-2]  # noqa: E731
             rm = roma.rotvec_to_rotmat(self.root)
             smooth = (
-                (d2(self.theta) ** 2).sum()
+                (d2(self.pose_var) ** 2).sum()
                 + (d2(rm) ** 2).sum()
                 + ((cfg.trans_scale * d2(self.trans)) ** 2).sum()
             )
@@ -389,6 +424,8 @@ class _Problem:
             d = self.sdf.sample(foot_points(self.body, out, self.shape, cfg))  # (T, 4)
             if cfg.lowest_point_per_foot:  # each foot's contact: the lower of its heel and toe points
                 d = torch.minimum(d[:, :2], d[:, 2:])
+            if cfg.lowest_foot_only:  # per frame only the lower foot: the swing foot is left free
+                d = d.min(dim=1).values
             terms["interaction"] = geman_mcclure(d, cfg.sigma).sum()
         return terms
 
@@ -396,7 +433,8 @@ class _Problem:
         terms = self.terms(stage)
         weights = {
             "data": stage.data,
-            "pose_prior": stage.pose_prior * self.cfg.pose_prior_scale,
+            "pose_prior": stage.pose_prior
+            * (self.cfg.pose_prior_scale if self.prior is None else self.cfg.latent_prior_scale),
             "shape_prior": stage.shape_prior * self.cfg.shape_prior_scale,
             "smooth": stage.smooth,
             "interaction": stage.interaction,
@@ -405,7 +443,8 @@ class _Problem:
         return total, terms  # type: ignore[return-value]
 
     def motion(self, fps: float, body_model: str, source: str) -> Motion:
-        poses = torch.cat([self.root[:, None], self.theta], dim=1).detach().numpy()
+        with torch.no_grad():
+            poses = torch.cat([self.root[:, None], self.theta], dim=1).numpy()
         return Motion(
             poses=poses,
             trans=self.trans.detach().numpy(),
@@ -426,12 +465,15 @@ def fit(
     num_frames: int | None = None,
     progress: bool = True,
     interaction: bool = True,
+    motion_prior: MotionVAE | str | None = "config",
 ) -> FitResult:
     """Fit a reference motion to COCO-17 keypoints (T, 17, 3) seen by ``camera``.
 
     ``keypoints``: an array or a keypoint track (anything with a ``keypoints`` array and maybe ``fps``).
     ``scene``: a mesh or SDF for the stage-4 interaction term (``None`` or ``interaction=False``: off).
     ``num_frames``: the number of frames the input claims; a mismatch is a :class:`MoconError`.
+    ``motion_prior``: a :class:`MotionVAE`, a weights path, ``"default"`` (shipped weights), ``"none"``
+    (pose-space prior) or ``"config"`` (the config's ``motion_prior``).
     """
     cfg = config or FitConfig.default()
     kp = check_keypoints(keypoints, num_frames)
@@ -445,7 +487,8 @@ def fit(
 
     poses0, trans0, shape0 = initialise(kp, camera, body, cfg)
     init = Motion(poses=poses0, trans=trans0, shape=shape0, fps=fps, body_model=model_id, source=source)
-    prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg)
+    prior = resolve_motion_prior(cfg.motion_prior if motion_prior == "config" else motion_prior)
+    prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg, prior)
     history: list[dict[str, float]] = []
     total_iters = sum(s.iterations for s in cfg.stages)
     bar = tqdm(total=total_iters, desc="fit", unit="it", disable=not progress, leave=False)

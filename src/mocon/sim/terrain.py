@@ -14,6 +14,10 @@ friction 0.9 / rolling 0.3, restitution 0).
   (wxyz) and ``scale``. MuJoCo collides with the convex hull of a mesh geom, so the mesh is split into
   one thin convex prism per triangle (the triangle extruded by ``thickness`` against its normal): the
   surface is exact, concave scenes work, and the cost grows with the face count (simplify big scans).
+
+``Plane``, ``Stairs`` and ``Terrain`` also give their geometry as a ``trimesh.Trimesh``
+(``to_trimesh()``: the same boxes as the geoms; the plane as a finite slab), so the kinematic fit's
+scene SDF sees the steps the simulator collides with.
 """
 
 from __future__ import annotations
@@ -46,6 +50,14 @@ class Plane:
     def worldbody_xml(self) -> str:
         pos = f"0 0 {_f(self.z)}"
         return f'    <geom name="{self.name}" class="terrain" type="plane" pos="{pos}" size="0 0 1"/>'
+
+    def to_trimesh(self, size: float = 20.0, thickness: float = 1.0):
+        """A ``size`` x ``size`` slab centred at the origin whose top face is the plane."""
+        import trimesh
+
+        box = trimesh.creation.box(extents=(size, size, thickness))
+        box.apply_translation((0.0, 0.0, self.z - thickness / 2.0))
+        return box
 
 
 @dataclass(frozen=True)
@@ -83,6 +95,21 @@ class Stairs:
                 f'quat="{_v(quat)}" size="{_v(size)}"/>'
             )
         return "\n".join(out)
+
+    def to_trimesh(self):
+        """The step boxes of :meth:`worldbody_xml` as one mesh (overlapping closed boxes)."""
+        import trimesh
+
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        boxes = []
+        for i in range(self.count):
+            top = (i + 1) * self.height
+            along = (i + 0.5) * self.depth
+            tf = np.eye(4)
+            tf[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+            tf[:3, 3] = (self.origin[0] + c * along, self.origin[1] + s * along, self.origin[2] + top / 2)
+            boxes.append(trimesh.creation.box(extents=(self.depth, self.width, top), transform=tf))
+        return trimesh.util.concatenate(boxes)
 
 
 @dataclass(frozen=True)
@@ -200,3 +227,12 @@ class Terrain:
 
     def worldbody_xml(self) -> str:
         return "\n".join(x for x in (p.worldbody_xml() for p in self.parts) if x)
+
+    def to_trimesh(self):
+        """The parts that have ``to_trimesh`` (planes, stairs) as one mesh."""
+        import trimesh
+
+        meshes = [p.to_trimesh() for p in self.parts if hasattr(p, "to_trimesh")]
+        if not meshes:
+            raise MoconError("terrain has no part with a triangle mesh (planes, stairs)")
+        return trimesh.util.concatenate(meshes)
