@@ -162,3 +162,24 @@ def test_smooth_track():
     assert s.shape == pts.shape and s[0, 0] > 0  # edges padded with the end value
     noisy = pts + np.random.default_rng(0).normal(scale=0.1, size=pts.shape)
     assert np.diff(render.smooth_track(noisy, 30.0, 1.0)[:, 2]).std() < np.diff(noisy[:, 2]).std() / 3
+
+
+def test_video_frames_matched_by_time(tmp_path, char, walk):
+    """A 15 fps video under a 30 fps render: each video frame is shown twice; the render stops when
+    the video ends."""
+    video = np.stack([np.full((60, 80, 3), 40 * k, np.uint8) for k in range(3)])  # 3 frames = 0.2 s
+    cam = Camera.default_for_image(80, 60)
+    frames, n, _ = render.render_frames(
+        char, walk, walk, video_frames=video, camera=cam, video_fps=15.0, width=W, height=H, labels=False
+    )
+    out = list(frames)
+    assert n == len(out) == 5  # t = 0 .. 4/30 s: video frames 0, 0, 1, 1, 2
+    corner = [int(f[2, 2, 0]) for f in out]
+    assert corner == [0, 0, 40, 40, 80]
+    # the same from a 15 fps file: its frame rate comes from the file (lossy: a few levels off)
+    render.write_mp4(tmp_path / "in.mp4", video, 15.0)
+    frames, n, _ = render.render_frames(
+        char, walk, walk, video_frames=tmp_path / "in.mp4", camera=cam, width=W, height=H, labels=False
+    )
+    corner = np.array([int(f[2, 2, 0]) for f in frames])
+    assert n == 5 and np.abs(corner - [0, 0, 40, 40, 80]).max() < 8

@@ -23,8 +23,10 @@ kinematically by setting ``qpos`` (the motion's poses through :func:`mocon.sim.s
 ghost is the reference's geoms added to the physical scene (``mjv_addGeoms``) and recoloured.
 
 Timeline. Both motions are resampled to ``fps`` (default: the reference's); the video is ``max`` of
-their lengths (the shorter one holds its last frame), cut to the number of video frames when a video
-is given (its frame ``i`` is taken to be the reference's frame ``i``). The MP4 is H.264 (``yuv420p``,
+their lengths (the shorter one holds its last frame), cut to the time the video covers when one is
+given. Video frames are matched by time: video frame ``k`` is at ``k / video_fps`` (the file's frame
+rate, or ``fps`` for frames given as arrays), and output frame ``i`` at ``i / fps`` shows the latest
+video frame at or before that time (so both start together). The MP4 is H.264 (``yuv420p``,
 even sizes) written through PyAV, which ships its own FFmpeg; it is written atomically (a failed or
 interrupted render leaves no file). A progress bar (tqdm, stderr) counts the frames.
 """
@@ -397,15 +399,17 @@ def _label(img: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(pil)
 
 
-def _as_frames(video_frames: Any) -> tuple[Iterator[np.ndarray], int | None]:
+def _as_frames(video_frames: Any) -> tuple[Iterator[np.ndarray], int | None, float | None]:
+    """(frames, count or None, frame rate or None) of a video file, array or iterable of frames."""
     if isinstance(video_frames, (str, os.PathLike)):
-        return read_video(video_frames), video_info(video_frames).frames
+        info = video_info(video_frames)
+        return read_video(video_frames), info.frames, (info.fps or None)
     if isinstance(video_frames, np.ndarray):
         if video_frames.ndim != 4 or video_frames.shape[-1] != 3:
             raise MoconError(f"video frames must be (T, H, W, 3), got {video_frames.shape}")
-        return iter(video_frames), int(video_frames.shape[0])
+        return iter(video_frames), int(video_frames.shape[0]), None
     n = len(video_frames) if hasattr(video_frames, "__len__") else None
-    return iter(video_frames), n
+    return iter(video_frames), n, None
 
 
 @dataclass(frozen=True)
@@ -430,6 +434,7 @@ def render_frames(
     video_frames: Any = None,
     camera: Camera | None = None,
     fps: float | None = None,
+    video_fps: float | None = None,
     terrain: Any = None,
     width: int = 640,
     height: int = 480,
@@ -456,11 +461,14 @@ def render_frames(
     n = max(ref.num_frames, phys.num_frames)
 
     frames_in: Iterator[np.ndarray] | None = None
-    vid_w = 0
+    vid_w, vfps = 0, fps
     if video_frames is not None:
-        frames_in, n_video = _as_frames(video_frames)
-        if n_video is not None:
-            n = min(n, n_video)
+        frames_in, n_video, file_fps = _as_frames(video_frames)
+        vfps = float(video_fps or file_fps or fps)
+        if not (np.isfinite(vfps) and vfps > 0):
+            raise MoconError(f"video frame rate must be positive, got {vfps}")
+        if n_video is not None:  # output frames whose time the video still covers
+            n = min(n, int(np.floor((n_video - 1) * fps / vfps + 1e-6)) + 1)
         first = next(frames_in, None)
         if first is None:
             raise MoconError("the video has no frames")
@@ -486,6 +494,7 @@ def render_frames(
     look_ref, look_phys = track(q_ref), track(q_phys)
 
     def gen() -> Iterator[np.ndarray]:
+        vi, frame = -1, None
         try:
             for i in range(n):
                 ir, ip = min(i, len(q_ref) - 1), min(i, len(q_phys) - 1)
@@ -493,11 +502,14 @@ def render_frames(
                 scene.set_pose(scene.phys, q_phys[ip])
                 panels = []
                 if frames_in is not None:
-                    frame = next(frames_in, None)
-                    if frame is None:
-                        return
-                    frame = _resize(np.asarray(frame, dtype=np.uint8)[..., :3], vid_w, height)
-                    img = scene.render_overlay(frame, camera, overlay_alpha)
+                    want = int(np.floor(i * vfps / fps + 1e-6))  # the video frame shown at i / fps
+                    while vi < want:
+                        frame = next(frames_in, None)
+                        vi += 1
+                        if frame is None:
+                            return
+                    small = _resize(np.asarray(frame, dtype=np.uint8)[..., :3], vid_w, height)
+                    img = scene.render_overlay(small, camera, overlay_alpha)
                     panels.append(_label(img, "video + physical") if labels else img)
                 img = scene.render_3d(width, height, look_ref[ir], view, "reference")
                 panels.append(_label(img, "reference (kinematic)") if labels else img)
@@ -524,6 +536,7 @@ def render_side_by_side(
     video_frames: Any = None,
     camera: Camera | None = None,
     fps: float | None = None,
+    video_fps: float | None = None,
     terrain: Any = None,
     width: int = 640,
     height: int = 480,
@@ -541,15 +554,18 @@ def render_side_by_side(
 
     ``video_frames``: a video file, a (T, H, W, 3) uint8 array or an iterable of frames, seen by
     ``camera`` (default: :meth:`Camera.default_for_image`); the physical character is blended over
-    it in an extra first panel. ``width`` x ``height`` is the size of one 3D panel.
+    it in an extra first panel. Video frame ``k`` is at time ``k / video_fps`` (default: the file's
+    frame rate, else ``fps``), motion frames at ``i / fps``: each output frame shows the latest
+    video frame at its time. ``width`` x ``height`` is the size of one 3D panel.
     """
     from tqdm import tqdm
 
     t0 = time.perf_counter()
     frames, n, (w, h) = render_frames(
         character, reference, physical, video_frames=video_frames, camera=camera, fps=fps,
-        terrain=terrain, width=width, height=height, view=view, overlay_alpha=overlay_alpha,
-        shadows=shadows, antialias=antialias, labels=labels, max_frames=max_frames,
+        video_fps=video_fps, terrain=terrain, width=width, height=height, view=view,
+        overlay_alpha=overlay_alpha, shadows=shadows, antialias=antialias, labels=labels,
+        max_frames=max_frames,
     )  # fmt: skip
     rate = float(reference.fps if fps is None else fps)
     with tqdm(total=n, desc="render", unit="frame", disable=not progress, leave=False) as bar:
