@@ -1,6 +1,5 @@
 #!/usr/bin/env bash
 # System packages mocon needs beyond its Python wheels (Debian/Ubuntu), installed once.
-# Usage: scripts/install_sysdeps.sh [EXTRA_PACKAGE ...]   (extra Debian packages, e.g. opencv-doc)
 #
 #   libegl1 libgl1-mesa-dri  software OpenGL (Mesa llvmpipe) behind EGL: MuJoCo's offscreen
 #                            renderer for the rendered video (MUJOCO_GL=egl)
