@@ -21,7 +21,7 @@ def data_dir(tmp_path_factory):
     return out
 
 
-SMALL = {"batch_size": 8, "val_fraction": 0.2}
+SMALL = {"batch_size": 8, "val_fraction": 0.2, "decoder_warmup_epochs": 1}  # epoch 2 trains both
 
 
 def _curve(rows):

@@ -44,7 +44,8 @@ train:
   joint_weight: 1.0        # weight of the joint-position part of L_sim / L_rec (m^2 vs rad^2)
   seed: 0
   val_fraction: 0.1        # pairs held out of the gradient steps, for the logged validation KL
-  epochs: {kl: 40, two-branch: 10}
+  epochs: {kl: 60, two-branch: 40}
+  decoder_warmup_epochs: 10  # two-branch: first epochs train the decoder alone on L_sim (not in paper)
   nthread: 1               # simulator threads in the physical branch
 
 # Use as a sampler of the tracker.

@@ -16,7 +16,9 @@ to imitate it while its output is pulled to the reference:
 
 ``L_reg = ||phi||^2`` (Eq. 8) is AdamW's decoupled weight decay. L_rec reaches the encoder through the
 sampled target: the encoder learns to propose targets whose (decoded) simulation lands on the reference.
-Rollouts that blew up are left out of L_sim. Joints are in the heading frame of ``s_{t-1}``.
+Rollouts that blew up are left out of L_sim. Joints are in the heading frame of ``s_{t-1}``. For the
+first ``decoder_warmup_epochs`` epochs only the decoder learns, from L_sim (encoder frozen): until the
+decoder imitates the simulator, L_rec's gradient through it would steer the encoder at random.
 
 Reproducibility: the model is initialised from the seed; batches (numpy generator) and the
 reparameterisation noise (torch generator) have their own generators whose states, with the model,
@@ -152,6 +154,7 @@ def train(
     mask = torch.as_tensor(free)
     bs = int(tc["batch_size"])
     lam, lsim, lrec, wj = (float(tc[k]) for k in ("lambda_kl", "lambda_sim", "lambda_rec", "joint_weight"))
+    warmup = int(tc.get("decoder_warmup_epochs", 0))
     dyn = make_dynamics(int(tc["nthread"])) if stage == "two-branch" else None
     from tqdm import tqdm
 
@@ -172,6 +175,9 @@ def train(
                     loss = kl
                     parts = {"kl": kl.item()}
                 else:
+                    warm = epoch < warmup  # decoder alone learns to imitate the simulator first
+                    if warm:
+                        mu, log_s = mu.detach(), log_s.detach()
                     eps = torch.randn(mu.shape, generator=gen)
                     dq = mu + torch.exp(log_s) * eps
                     target = t["ref_pose"][idx] + dq
@@ -189,7 +195,7 @@ def train(
                         (joints - t["ref_joints"][idx]) ** 2
                     ).sum((1, 2))
                     l_rec = per_rec.mean()
-                    loss = lsim * l_sim + lrec * l_rec + lam * kl
+                    loss = lsim * l_sim if warm else lsim * l_sim + lrec * l_rec + lam * kl
                     parts = {"kl": kl.item(), "sim": l_sim.item(), "rec": l_rec.item(),
                              "invalid": float((~ok).float().mean())}  # fmt: skip
                 opt.zero_grad()
