@@ -39,12 +39,15 @@ def main() -> None:
     ap.add_argument("--no-scene", action="store_true", help="no ground-plane interaction term")
     ap.add_argument("--motion-prior", nargs="+", default=["default", "none"], help="variants to compare")
     ap.add_argument("--latent-prior-scale", type=float, default=None)
+    ap.add_argument("--interaction-scale", type=float, default=None)
+    ap.add_argument("--sigma", type=float, default=None, help="Geman-McClure sigma (m)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     body = load_body_model("free")
     cfg = FitConfig.default(iterations_scale=args.iterations_scale, sdf_resolution=args.sdf_resolution)
-    if args.latent_prior_scale is not None:
-        cfg.latent_prior_scale = args.latent_prior_scale
+    for name in ("latent_prior_scale", "interaction_scale", "sigma"):
+        if getattr(args, name) is not None:
+            setattr(cfg, name, getattr(args, name))
     for variant in args.motion_prior:
         print(f"--- motion prior: {variant}")
         run_variant(args, body, cfg, variant)

@@ -79,9 +79,9 @@ def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(bod
         sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
         j = out.joints.numpy()
         scores[inter] = (foot_height_error(j, obs.joints), ground_penetration(sole, height))
-    # Pose-space prior (motion_prior="none"), lower-foot contact: measured e_fz 25.4 -> 17.0 mm,
-    # penetration 14.7 -> 0.2 mm. With the latent motion prior the fit has ~0 penetration without the
-    # term and the term does not lower e_fz there (18.7 -> 27.9 mm): see README.
+    # Pose-space prior (motion_prior="none"), lower-foot contact: measured e_fz 25.4 -> 16.0 mm,
+    # penetration 14.7 -> 0.3 mm. With the latent motion prior the fit has ~0 penetration without the
+    # term and the term does not lower e_fz there (18.7 -> 25.2 mm): see config/fit.yaml.
     assert scores[True][1] < 0.3 * scores[False][1]
     assert scores[True][0] < scores[False][0] - 4.0
 

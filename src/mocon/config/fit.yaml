@@ -40,20 +40,29 @@ prior:
   # stages' pose_prior weight times latent_prior_scale multiplies sum_t ||z_t||^2 and the smooth weight
   # the second difference of z.
   motion_prior: default
-  # Measured (experiments/fit_synthetic.py, walk/run/jump, 45 frames, ground term): MPJPE / PA-MPJPE mean
-  # 87.9 / 71.0 mm with 0.1, 91.3 / 68.6 with 1.0, 98.8 / 73.9 without the motion prior.
+  # Measured (experiments/fit_synthetic.py, held-out walk/run/jump, 45 frames, ground term at the table's
+  # weight x 1): MPJPE / PA-MPJPE mean 87.9 / 71.0 mm with 0.1, 91.3 / 68.6 with 1.0, 98.8 / 73.9 without
+  # the motion prior; with interaction_scale 0.1 (shipped) 80.5 / 65.1 against 87.5 / 69.3 without it.
+  # (No scene term at all: 82.2 / 64.5 with, 79.9 / 64.5 without the motion prior.)
   latent_prior_scale: 0.1
 
 interaction:
   # Geman-McClure rho(d) = d^2 / (d^2 + sigma^2) on the scene SDF at the sole points (metres).
   sigma: 0.02
+  # Multiplies stage 4's interaction weight (the table's 4500). Measured (experiments/fit_synthetic.py,
+  # walk/run/jump, ground plane; MPJPE / PA-MPJPE / e_fz mm): latent prior 80.5 / 65.1 / 71.2 with 0.1,
+  # 87.9 / 71.0 / 87.3 with 1; pose-space prior 87.5 / 69.3 / 62.9 with 0.1, 98.8 / 73.9 / 71.9 with 1.
+  # At 1 the term still drags airborne feet (run, jump) down: its gradient at 10 cm outweighs the data.
+  interaction_scale: 0.1
   # True: per foot and frame only the lower of its heel and toe sole points enters the term (the
   # foot's contact point), so a heel lifted at toe-off or a toe at heel strike is not pulled down.
   lowest_point_per_foot: true
   # True: per frame only the lower foot's contact point enters the term, so the swing foot of a walk is
-  # left free (Geman-McClure alone still pulled it: at 5 cm its gradient x 4500 dwarfs the data term's).
-  # Stairs test (walk on a 0.45 m tread, experiments in tests/test_kinematic_fit.py): e_fz without the
-  # term 25.4 mm; with it, both feet 27.3 mm (penetration 14.7 -> 0.8 mm), lower foot only 17.0 mm (0.2 mm).
+  # left free (Geman-McClure alone still pulled it down). Stairs test (tests/test_kinematic_fit.py: walk
+  # on a 0.45 m tread, pose-space prior, e_fz / penetration mm): no term 25.4 / 14.7; both feet (scale 1)
+  # 27.3 / 0.8; lower foot only 17.0 / 0.2 (scale 1), 16.0 / 0.3 (scale 0.1, shipped). With the latent
+  # motion prior the fit has no penetration without the term (18.7 / 0.1) and the term does not help
+  # there (25.2 / 2.4): measured on 3 noise seeds, not yet understood.
   lowest_foot_only: true
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)

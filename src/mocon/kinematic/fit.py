@@ -13,10 +13,14 @@ with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, 
 the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
 (``s = gmof_sigma_px``; ~``r^2`` for small residuals), ``D2 x_t = x_{t+1} - 2 x_t + x_{t-1}``, the
 rotation's second difference taken on its matrix (no wrap-around), ``a = trans_scale`` and
-``rho_GM`` Geman-McClure on the signed distance of the sole points ``x_tf`` (:func:`foot_points`).
-The paper's "latent prior" ``||z_t||^2`` of a motion VAE is replaced by ``||theta_t||^2`` on the
-axis-angles (no learned prior yet). Each stage runs L-BFGS (strong Wolfe line search) on all variables;
-the interaction term is on in stage 4 only.
+``rho_GM`` Geman-McClure on the signed distance of the sole points ``x_tf`` (:func:`foot_points`;
+per foot the lower of heel and toe, and with ``lowest_foot_only`` per frame only the lower foot, so a
+swing foot is free). With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
+the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
+pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
+``latent_prior_scale``); ``z`` starts as the encoding of the initial poses. ``motion_prior: none``
+keeps the pose-space prior ``||theta_t||^2`` (weight times ``pose_prior_scale``). Each stage runs
+L-BFGS (strong Wolfe line search) on all variables; the interaction term is on in stage 4 only.
 
 Initialisation (:func:`initialise`): the standing pose (arms lowered by ``arm_down``), upright
 (canonical +Y along world +Z), the pelvis on the camera ray through the observed hip midpoint at the
@@ -86,6 +90,7 @@ class FitConfig:
     motion_prior: str = "default"
     latent_prior_scale: float = 1.0
     sigma: float = 0.05
+    interaction_scale: float = 1.0
     lowest_point_per_foot: bool = True
     lowest_foot_only: bool = False
     sdf_resolution: int = 256
@@ -437,7 +442,7 @@ class _Problem:
             * (self.cfg.pose_prior_scale if self.prior is None else self.cfg.latent_prior_scale),
             "shape_prior": stage.shape_prior * self.cfg.shape_prior_scale,
             "smooth": stage.smooth,
-            "interaction": stage.interaction,
+            "interaction": stage.interaction * self.cfg.interaction_scale,
         }
         total = sum(weights[k] * v for k, v in terms.items())
         return total, terms  # type: ignore[return-value]
