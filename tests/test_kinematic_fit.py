@@ -112,6 +112,10 @@ def test_cli_fit_writes_a_motion_and_nothing_on_bad_input(tmp_path, walk_obs, ca
     assert main(args + ["--iterations-scale", "0.1", "--sdf-resolution", "32"]) == 0
     m = Motion.load(out)
     assert m.num_frames == 30 and m.fps == 30.0 and m.body_model == "free"
+    fast = ["--iterations-scale", "0.1", "--no-scene", "--motion-prior", "none"]
+    assert main(args[:-1] + ["--quiet"] + fast) == 0
+    assert main(args + ["--motion-prior", str(tmp_path / "missing.pt")]) == 2
+    assert "no such weights file" in capsys.readouterr().err
 
     bad_cam = tmp_path / "bad_cam.json"
     data = json.loads(cam_path.read_text())
