@@ -101,3 +101,38 @@ def test_reprojection_term_with_keypoints_and_resume(tmp_path):
         np.testing.assert_allclose(resumed.states, full.best.states)
     finally:
         dyn.close()
+
+
+def test_lead_targets_feed_the_reference_velocity_forward():
+    """q_bar = R(q~) exp(lead w~): zero lead is the reference pose; a small lead adds ~lead * w~."""
+    from mocon.control.tracker import lead_targets
+
+    rng = np.random.default_rng(1)
+    s = np.zeros((3, 114))
+    s[:, 6:57] = rng.normal(scale=0.3, size=(3, 51))
+    s[:, 63:] = rng.normal(scale=2.0, size=(3, 51))
+    np.testing.assert_array_equal(lead_targets(s, 0.0), s[:, 6:57])
+    s0 = s.copy()
+    s0[:, 6:57] = 0.0  # from the identity, the lead is exactly lead * w
+    np.testing.assert_allclose(lead_targets(s0, 0.1), 0.1 * s0[:, 63:], atol=1e-12)
+    d = lead_targets(s, 1e-4) - s[:, 6:57]
+    assert np.abs(d).max() < 1e-3 and np.abs(d).max() > 0
+    with pytest.raises(MoconError):
+        TrackSettings.from_config(target_lead=-1.0)
+
+
+def test_reference_is_grounded_on_flat_ground(dyn):
+    """The DeepMimic walk on this character sinks ~17 mm into the floor; grounding lifts it so the
+    lowest foot point over the clip touches z = 0, and the tracker shifts its reference by that."""
+    ref = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints)
+    s = dyn.reference_states(ref)
+    off = dyn.ground_offset(s)
+    assert -0.05 < off < -0.005
+    s2 = s.copy()
+    s2[:, 2] -= off
+    assert abs(dyn.ground_offset(s2)) < 1e-9
+    assert abs(dyn.ground_offset(dyn.sim.standing_state()[None])) < 2e-3  # qpos0 stands on z = 0
+    tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(ground_reference=True))
+    tr._setup(ref, None)
+    assert tr.ground_shift == pytest.approx(-off)
+    np.testing.assert_allclose(tr.ref_states[:, 2], s[:, 2] - off)

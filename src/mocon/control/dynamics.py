@@ -66,6 +66,41 @@ class MujocoDynamics:
         rest_pelvis = self.character.rest_joints[0]
         return central_velocities(motion_states(motion.poses, motion.trans, motion.fps, rest_pelvis))
 
+    def ground_offset(self, states: np.ndarray) -> float | None:
+        """The lowest point of the feet (ankle link boxes) over (T, 114) states, metres above z = 0;
+        None when the terrain is not the flat ground plane z = 0 (then nothing is shifted)."""
+        import mujoco
+
+        m = self.sim.model
+        world = np.nonzero(m.geom_bodyid == 0)[0]
+        flat = all(
+            m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE
+            and abs(m.geom_pos[g, 2]) < 1e-9
+            and abs(m.geom_quat[g, 0]) > 1 - 1e-9
+            for g in world
+        )
+        if not flat or len(world) == 0:
+            return None
+        feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("left_ankle", "right_ankle")]
+        feet = [g for g in feet if g >= 0]
+        if not feet:
+            return None
+        d = mujoco.MjData(m)
+        qpos, _ = self.sim.map.to_mujoco(np.atleast_2d(states))
+        low = np.inf
+        for qp in qpos:
+            d.qpos[:] = qp
+            mujoco.mj_kinematics(m, d)
+            for g in feet:
+                rot = d.geom_xmat[g].reshape(3, 3)
+                if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+                    depth = np.abs(rot[2]) @ m.geom_size[g]
+                else:  # sphere / capsule: radius (+ half length along the axis)
+                    capsule = m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
+                    depth = m.geom_size[g, 0] + (abs(rot[2, 2]) * m.geom_size[g, 1] if capsule else 0.0)
+                low = min(low, float(d.geom_xpos[g, 2] - depth))
+        return low
+
     def features(self, states: np.ndarray) -> Features:
         s = np.atleast_2d(np.asarray(states, dtype=np.float64))
         qpos, qvel = self.sim.map.to_mujoco(s)

@@ -90,6 +90,9 @@ class TrackSettings:
     restart_back: int = 5
     max_restarts: int = 10
     sampling_hz: float = 30.0
+    target_lead: float = 0.0  # s: PD target = q~_t (+) lead * qdot~_t (velocity feed-forward), 0 = paper
+    ground_reference: bool = False  # shift the reference vertically so its feet touch flat ground
+    escalate_restarts: bool = False  # repeated failures at the same frame restart further back
 
     @classmethod
     def from_config(cls, **overrides: Any) -> TrackSettings:
@@ -106,6 +109,9 @@ class TrackSettings:
             restart_back=int(c["restart_back"]),
             max_restarts=int(c["max_restarts"]),
             sampling_hz=float(c["sampling_hz"]),
+            target_lead=float(c.get("target_lead", 0.0)),
+            ground_reference=bool(c.get("ground_reference", False)),
+            escalate_restarts=bool(c.get("escalate_restarts", False)),
         )
         for k, v in overrides.items():
             if v is None:
@@ -121,6 +127,8 @@ class TrackSettings:
             raise MoconError(f"K (saved states) must be >= 1, got {self.num_saved}")
         if self.num_samples < self.num_saved:
             raise MoconError(f"N (samples per frame) must be >= K={self.num_saved}, got {self.num_samples}")
+        if not (np.isfinite(self.target_lead) and self.target_lead >= 0):
+            raise MoconError(f"target_lead must be a number >= 0 (seconds), got {self.target_lead}")
         if self.restart_back < 1 or self.max_restarts < 0:
             raise MoconError("restart_back must be >= 1 and max_restarts >= 0")
 
@@ -255,6 +263,14 @@ class Tracker:
         self.ref_states = self.dyn.reference_states(self.ref)
         if not np.isfinite(self.ref_states).all():
             raise MoconError(f"{motion.source}: the reference gives non-finite character states")
+        self.ground_shift = 0.0
+        if self.settings.ground_reference and hasattr(self.dyn, "ground_offset"):
+            off = self.dyn.ground_offset(self.ref_states)
+            if off is not None:
+                self.ground_shift = -float(off)
+                self.ref_states = self.ref_states.copy()
+                self.ref_states[:, 2] += self.ground_shift
+        self.base_targets = lead_targets(self.ref_states, self.settings.target_lead)
         self.ref_feat = self.dyn.features(self.ref_states)
         self.num_frames = self.ref.num_frames
 
@@ -279,7 +295,7 @@ class Tracker:
         return loss, np.stack([terms[k] for k in TERMS], axis=1), failed & ~bad
 
     def _simulate(self, states: np.ndarray, corr: np.ndarray, t: int) -> Rollout:
-        return self.dyn.rollout(states, self.ref_states[t, 6:57][None, None] + corr)
+        return self.dyn.rollout(states, self.base_targets[t][None, None] + corr)
 
     def step(self, beam: Beam, t: int, rng: np.random.Generator, first: bool = False) -> Beam | None:
         """Search frame ``t`` from the saved ``beam``; the next beam, or None when every candidate failed."""
@@ -309,7 +325,7 @@ class Tracker:
                 fresh = self.sampler.redraw(ki, rng)
                 corr = corr.copy()
                 corr[ki, mi] = fresh
-                sub = self.dyn.rollout(beam.states[ki], (self.ref_states[t, 6:57][None] + fresh)[:, None])
+                sub = self.dyn.rollout(beam.states[ki], (self.base_targets[t][None] + fresh)[:, None])
                 sl, st, _ = self._score(t, sub)
                 flat = ki * m + mi
                 roll = _merge(roll, sub, flat)
@@ -363,6 +379,7 @@ class Tracker:
         self.sampler.reset()
         t = len(st.beams)
         failed = False
+        furthest, streak = t, 0  # frame reached, restarts since it was last passed
         while t < self.num_frames:
             nxt = self.step(st.beams[-1], t, rng, first=(t == 1))
             if nxt is None:
@@ -370,7 +387,11 @@ class Tracker:
                     failed = True
                     break
                 st.restarts += 1
-                back = max(1, t - s.restart_back)
+                # a failure often starts frames before it shows (a slow loss of balance): each
+                # restart that did not get past the furthest frame reached goes back further
+                streak = streak + 1 if t <= furthest else 1
+                furthest = max(furthest, t)
+                back = max(1, t - s.restart_back * (streak if s.escalate_restarts else 1))
                 del st.beams[back:]
                 self.sampler.reset()
                 t = back
@@ -460,6 +481,24 @@ class TrialState:
             for i in range(d["states"].shape[0])
         ]
         return cls(int(d["seed"]), beams, int(d["restarts"]), json.loads(str(d["rng"])))
+
+
+def lead_targets(states: np.ndarray, lead: float) -> np.ndarray:
+    """(T, 51) PD targets of the reference states (T, 114): each joint's reference rotation followed by
+    ``lead`` seconds of its reference angular velocity (local frame), ``R(q~) exp(lead w~)``.
+
+    A PD controller ``Kp (q_bar - q) - Kd w`` that is to pass through ``q~`` with velocity ``w~`` lags
+    by ``(Kd / Kp) w~`` with ``q_bar = q~``; with ``lead = Kd / Kp`` (0.1 s for every joint of the
+    paper's table) the damping is fed forward and the lag disappears. ``lead = 0``: ``q_bar = q~``.
+    """
+    q = states[:, 6:57]
+    if lead == 0.0:
+        return q.copy()
+    from scipy.spatial.transform import Rotation
+
+    w = states[:, 57 + 6 :].reshape(-1, 3)
+    r = Rotation.from_rotvec(q.reshape(-1, 3)) * Rotation.from_rotvec(lead * w)
+    return r.as_rotvec().reshape(q.shape)
 
 
 def _merge(roll: Rollout, sub: Rollout, idx: np.ndarray) -> Rollout:
