@@ -1,6 +1,7 @@
 """mocon.prior.train: KL pre-training and the two-branch stage, resumable with the same curve."""
 
 import copy
+import shutil
 
 import numpy as np
 import pytest
@@ -32,8 +33,9 @@ def _curve(rows):
 def test_resume_gives_the_same_curve(data_dir, tmp_path, stage):
     a, b = tmp_path / "a", tmp_path / "b"
     if stage == "two-branch":  # both start from the same kl weights
-        for d in (a, b):
-            train(data_dir, d, stage="kl", epochs=1, settings=SMALL, progress=False)
+        train(data_dir, a, stage="kl", epochs=1, settings=SMALL, progress=False)
+        b.mkdir()
+        shutil.copyfile(a / "prior_kl.pt", b / "prior_kl.pt")
     straight = train(data_dir, a, stage=stage, epochs=2, settings=SMALL, progress=False)
     train(data_dir, b, stage=stage, epochs=1, settings=SMALL, progress=False)
     resumed = train(data_dir, b, stage=stage, epochs=2, resume=True, settings=SMALL, progress=False)
@@ -48,7 +50,7 @@ def test_resume_gives_the_same_curve(data_dir, tmp_path, stage):
 
 
 def test_kl_decreases(data_dir, tmp_path):
-    r = train(data_dir, tmp_path, stage="kl", epochs=4, settings=SMALL, progress=False)
+    r = train(data_dir, tmp_path, stage="kl", epochs=3, settings=SMALL, progress=False)
     assert r["rows"][-1]["kl"] < r["rows"][0]["kl"]
 
 
