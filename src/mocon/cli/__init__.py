@@ -21,6 +21,7 @@ from mocon.cli import prior_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import detect_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import motion_prior_cmd  # noqa: E402,F401  isort: skip
 from mocon.cli import capture_cmd  # noqa: E402,F401  isort: skip
+from mocon.cli import eval_cmd  # noqa: E402,F401  isort: skip
 
 
 def main(argv: list[str] | None = None) -> int:
