@@ -130,10 +130,7 @@ class FreeBody(BodyModel):
 
     # -- posing --------------------------------------------------------------------------------
     def forward(self, poses: torch.Tensor, trans: torch.Tensor, shape: torch.Tensor) -> BodyOutput:
-        if poses.dim() != 3 or poses.shape[1:] != (NUM_JOINTS, 3):
-            raise ValueError(f"poses must be (T, {NUM_JOINTS}, 3), got {tuple(poses.shape)}")
-        if trans.shape != (poses.shape[0], 3):
-            raise ValueError(f"trans must be ({poses.shape[0]}, 3), got {tuple(trans.shape)}")
+        self.check_pose_args(poses, trans)
         shape = self._check_shape(shape).to(poses.dtype)
         rest = self.rest_joints(shape)
         joints, rots = forward_kinematics(poses, trans, rest)

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import torch
 
+from mocon.body.skeleton import NUM_JOINTS
+
 
 @dataclass
 class BodyOutput:
@@ -50,6 +52,14 @@ class BodyModel(ABC):
     @abstractmethod
     def link_boxes(self, shape: torch.Tensor) -> LinkBoxes:
         """Per-joint segment extents for building the physical character."""
+
+    @staticmethod
+    def check_pose_args(poses: torch.Tensor, trans: torch.Tensor) -> None:
+        """Raise ValueError unless ``poses`` is (T, 24, 3) and ``trans`` (T, 3)."""
+        if poses.dim() != 3 or poses.shape[1:] != (NUM_JOINTS, 3):
+            raise ValueError(f"poses must be (T, {NUM_JOINTS}, 3), got {tuple(poses.shape)}")
+        if trans.shape != (poses.shape[0], 3):
+            raise ValueError(f"trans must be ({poses.shape[0]}, 3), got {tuple(trans.shape)}")
 
     def zero_shape(self) -> torch.Tensor:
         return torch.zeros(self.num_betas, dtype=torch.float64)

@@ -51,9 +51,9 @@ from typing import Any
 
 import numpy as np
 
-from mocon.body.skeleton import END_EFFECTORS, MOVABLE_JOINTS
+from mocon.body.skeleton import MOVABLE_JOINTS
 from mocon.errors import MoconError
-from mocon.sim.rollout import FrameBatch, Kinematics, compile_model
+from mocon.sim.rollout import FrameBatch, Kinematics, compile_model, frame_batch
 from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
 NUM_MOVABLE = len(MOVABLE_JOINTS)
@@ -758,21 +758,4 @@ class PyBulletSimulator:
             raw[~valid] = self.to_raw(self.standing_state())
         state = self.from_raw(raw)
         qpos, qvel = self.map.to_mujoco(state)
-        kin = self.kin(qpos, qvel)
-
-        def kn(x: np.ndarray) -> np.ndarray:
-            return x.reshape((k, n) + x.shape[1:])
-
-        joints = kn(kin["joints"])
-        return FrameBatch(
-            state=kn(state),
-            joints=joints,
-            joint_vel=kn(kin["joint_vel"]),
-            com=kn(kin["com"]),
-            com_vel=kn(kin["com_vel"]),
-            end_effectors=joints[:, :, list(END_EFFECTORS)],
-            foot_contact=kn(contact),
-            valid=kn(valid),
-            qpos=kn(qpos),
-            qvel=kn(qvel),
-        )
+        return frame_batch(state, qpos, qvel, self.kin(qpos, qvel), contact, valid, k, n)

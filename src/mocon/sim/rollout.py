@@ -141,6 +141,30 @@ class Kinematics:
         return {"joints": joints, "joint_vel": joint_vel, "com": com / total, "com_vel": com_vel / total}
 
 
+def frame_batch(
+    state: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, kin: dict[str, np.ndarray],
+    contact: np.ndarray, valid: np.ndarray, k: int, n: int,
+) -> FrameBatch:  # fmt: skip
+    """A :class:`FrameBatch` of K*N flat end-of-frame arrays (state-major), reshaped to (K, N, ...)."""
+
+    def kn(x: np.ndarray) -> np.ndarray:
+        return x.reshape((k, n) + x.shape[1:])
+
+    joints = kn(kin["joints"])
+    return FrameBatch(
+        state=kn(state),
+        joints=joints,
+        joint_vel=kn(kin["joint_vel"]),
+        com=kn(kin["com"]),
+        com_vel=kn(kin["com_vel"]),
+        end_effectors=joints[:, :, list(END_EFFECTORS)],
+        foot_contact=kn(contact),
+        valid=kn(valid),
+        qpos=kn(qpos),
+        qvel=kn(qvel),
+    )
+
+
 def compile_model(character: Any, terrain: Any = None) -> mujoco.MjModel:
     """The MuJoCo model of ``character`` (mocon.character.Character) on ``terrain``."""
     xml = character.mjcf(terrain)
@@ -289,23 +313,7 @@ class Simulator:
         touch = sensors[:, :, self._touch]
         contact = np.nan_to_num(touch, nan=0.0).max(axis=1) > self.touch_threshold
         state = self.map.from_mujoco(qpos, qvel)
-
-        def kn(x: np.ndarray) -> np.ndarray:
-            return x.reshape((k, n) + x.shape[1:])
-
-        joints = kn(kin["joints"])
-        return FrameBatch(
-            state=kn(state),
-            joints=joints,
-            joint_vel=kn(kin["joint_vel"]),
-            com=kn(kin["com"]),
-            com_vel=kn(kin["com_vel"]),
-            end_effectors=joints[:, :, list(END_EFFECTORS)],
-            foot_contact=kn(contact),
-            valid=kn(valid),
-            qpos=kn(qpos),
-            qvel=kn(qvel),
-        )
+        return frame_batch(state, qpos, qvel, kin, contact, valid, k, n)
 
     def serial_frame(self, state: np.ndarray, target: np.ndarray, warmstart: np.ndarray | None = None):
         """Reference: one frame by serial ``mj_step`` on a fresh MjData; returns the (nstate,) end state."""
