@@ -186,3 +186,20 @@ def test_unknown_format(tmp_path):
     (tmp_path / "x.json").write_text('{"hello": 1}')
     with pytest.raises(MoconError, match="x.json: not a known keypoint format"):
         kp.read_keypoints(tmp_path / "x.json")
+
+
+def test_keypoint_arrays_npz_and_npy(tmp_path):
+    from mocon.formats.keypoints import read_keypoints
+
+    rng = np.random.default_rng(3)
+    xy, conf = rng.uniform(0, 500, size=(6, 17, 2)), rng.uniform(0, 1, size=(6, 17))
+    np.savez(tmp_path / "kp.npz", keypoints=xy, confidence=conf, fps=np.array(25.0), width=640, height=480)
+    track = read_keypoints(tmp_path / "kp.npz")
+    np.testing.assert_allclose(track.keypoints[..., :2], xy)
+    np.testing.assert_allclose(track.keypoints[..., 2], conf)
+    assert (track.fps, track.width, track.height) == (25.0, 640, 480)
+    np.save(tmp_path / "kp.npy", track.keypoints)
+    assert read_keypoints(tmp_path / "kp.npy", fps=10.0).fps == 10.0
+    np.savez(tmp_path / "bad.npz", keypoints=xy)
+    with pytest.raises(MoconError, match=r"bad.npz: .*needs a field 'confidence'"):
+        read_keypoints(tmp_path / "bad.npz")

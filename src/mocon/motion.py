@@ -9,7 +9,6 @@ the shape belongs to. It is stored as an AMASS-style npz (``poses`` (T, 72), ``t
 from __future__ import annotations
 
 import os
-import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from mocon.body.skeleton import NUM_JOINTS
 from mocon.errors import MoconError
-from mocon.fileio import atomic_path
+from mocon.fileio import atomic_path, read_npz
 
 GENDERS = ("neutral", "male", "female")
 
@@ -121,13 +120,7 @@ class Motion:
     def load(cls, path: str | os.PathLike[str]) -> Motion:
         """Read our npz or an AMASS npz (``poses`` (T, 72) or (T, 156) SMPL-H; extra joints dropped)."""
         p = Path(path)
-        if not p.is_file():
-            raise MoconError(f"{p}: no such file")
-        try:
-            with np.load(p, allow_pickle=False) as npz:
-                data = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-            raise MoconError(f"{p}: not a readable npz file ({exc})") from None
+        data = read_npz(p)
         for key in ("poses", "trans"):
             if key not in data:
                 raise MoconError(f"{p}: missing field '{key}'")

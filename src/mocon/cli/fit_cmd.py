@@ -17,42 +17,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any
 
-import numpy as np
 import typer
 
 from mocon.cli.app import app
 from mocon.errors import MoconError
-
-
-def _read_keypoints(path: Path) -> tuple[np.ndarray, float | None, tuple[int, int] | None, Any]:
-    """(keypoints (T,17,3), fps or None, (width, height) or None, the track object or None)."""
-    if not path.is_file():
-        raise MoconError(f"{path}: no such file")
-    if path.suffix in (".npy", ".npz"):
-        try:
-            data = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as exc:
-            raise MoconError(f"{path}: not a readable numpy file ({exc})") from None
-        if path.suffix == ".npy":
-            return np.asarray(data), None, None, None
-        with data:
-            if "keypoints" not in data.files:
-                raise MoconError(f"{path}: missing field 'keypoints'")
-            fps = float(data["fps"]) if "fps" in data.files else None
-            size = (int(data["width"]), int(data["height"])) if "width" in data.files else None
-            return np.asarray(data["keypoints"]), fps, size, None
-    try:
-        from mocon.formats import keypoints as kpfmt
-    except ImportError:
-        raise MoconError(f"{path}: keypoint JSON readers are not available; pass an .npy/.npz") from None
-    reader = getattr(kpfmt, "load_keypoints", None) or getattr(kpfmt, "read_keypoints", None)
-    if reader is None:
-        raise MoconError("mocon.formats.keypoints has no load_keypoints reader")
-    track = reader(path)
-    kp = np.asarray(getattr(track, "keypoints", track))
-    fps = getattr(track, "fps", None)
-    w, h = getattr(track, "width", None), getattr(track, "height", None)
-    return kp, fps, ((int(w), int(h)) if w and h else None), track
 
 
 def _parse_stairs(text: str):
@@ -88,6 +56,7 @@ def fit(
 ) -> None:
     """Fit a reference motion (pose, global rotation/translation, one shape) to 2D keypoints."""
     from mocon.body import load_body_model
+    from mocon.formats.keypoints import read_keypoints
     from mocon.kinematic.camera import Camera
     from mocon.kinematic.fit import FitConfig, check_keypoints
     from mocon.kinematic.fit import fit as run_fit
@@ -97,12 +66,13 @@ def fit(
         raise MoconError("give at most one of --scene, --stairs, --no-scene")
     if iterations_scale <= 0:
         raise MoconError(f"--iterations-scale must be positive, got {iterations_scale}")
-    kp, kp_fps, size, track = _read_keypoints(keypoints)
+    track = read_keypoints(keypoints)
+    kp, kp_fps, size = track.keypoints, track.fps, (track.width, track.height)
     kp = check_keypoints(kp, frames, source=str(keypoints))
     if camera is not None:
         cam = Camera.load(camera)
     else:
-        w, h = (width, height) if width and height else (size or (None, None))
+        w, h = (width, height) if width and height else size
         if not (w and h):
             raise MoconError("no camera: give --camera, or --width and --height of the images")
         cam = Camera.default_for_image(int(w), int(h))

@@ -44,7 +44,7 @@ import numpy as np
 
 from mocon.body.skeleton import NUM_KEYPOINTS
 from mocon.errors import MoconError
-from mocon.fileio import atomic_path
+from mocon.fileio import atomic_path, read_npz
 
 FORMAT_ID = "mocon-keypoints"
 DEFAULT_FPS = 30.0
@@ -277,6 +277,32 @@ def write_kp_json(path: str | os.PathLike[str], track: KeypointTrack) -> None:
         tmp.write_text(json.dumps(doc, separators=(",", ":")))
 
 
+def read_keypoint_array(path: str | os.PathLike[str], fps: float | None = None) -> KeypointTrack:
+    """An ``.npy`` array (T, 17, 3) of x, y, confidence, or an ``.npz`` with ``keypoints`` (T, 17, 3), or
+    (T, 17, 2) with ``confidence`` (T, 17), and optional ``fps``, ``width``, ``height``."""
+    p = Path(path)
+    if p.suffix == ".npy":
+        try:
+            data = {"keypoints": np.load(p, allow_pickle=False)}
+        except (OSError, ValueError) as exc:
+            raise MoconError(f"{p}: not a readable npy file ({exc})") from None
+    else:
+        data = read_npz(p)
+    if "keypoints" not in data:
+        raise MoconError(f"{p}: missing field 'keypoints'")
+    kp = np.asarray(data["keypoints"], dtype=np.float64)
+    if kp.ndim == 3 and kp.shape[-1] == 2:
+        if "confidence" not in data:
+            raise MoconError(f"{p}: field 'keypoints' is (T, 17, 2): it needs a field 'confidence' (T, 17)")
+        conf = np.asarray(data["confidence"], dtype=np.float64)
+        if conf.shape != kp.shape[:2]:
+            raise MoconError(f"{p}: field 'confidence' must be {kp.shape[:2]}, got {conf.shape}")
+        kp = np.concatenate([kp, conf[..., None]], axis=-1)
+    size = {k: int(data[k]) for k in ("width", "height") if k in data}
+    rate = fps if fps is not None else float(data["fps"]) if "fps" in data else DEFAULT_FPS
+    return KeypointTrack(kp, rate, size.get("width"), size.get("height"), source=str(p))
+
+
 def read_keypoints(path: str | os.PathLike[str], fps: float | None = None) -> KeypointTrack:
     """Read any supported keypoint file or OpenPose folder, choosing the reader from its content."""
     p = Path(path)
@@ -284,6 +310,8 @@ def read_keypoints(path: str | os.PathLike[str], fps: float | None = None) -> Ke
         return read_openpose(p, fps)
     if not p.is_file():
         raise MoconError(f"{p}: no such file or folder")
+    if p.suffix in (".npz", ".npy"):
+        return read_keypoint_array(p, fps)
     data = _load_json(p)
     if isinstance(data, list):
         return read_alphapose(p, fps)
