@@ -30,6 +30,7 @@ def main() -> None:
     ap.add_argument("-k", type=int, default=20)
     ap.add_argument("--frames", type=int, default=0, help="truncate clips (0: whole clip)")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--generations", type=int, default=0, help="CMA-ES generations (0: control.yaml)")
     a = ap.parse_args()
     dyn = MujocoDynamics.create(load_body_model("free"), nthread=a.threads)
     pairs = []
@@ -43,19 +44,22 @@ def main() -> None:
                 num_samples=1 if pd else a.n, num_saved=1 if pd else a.k, max_restarts=0 if pd else None
             )
             t0 = time.time()
-            r = Tracker(dyn, make_sampler(name), st).track(ref, trials=1 if pd else a.trials, seed=0)
+            over = {"generations": a.generations} if name == "cmaes" and a.generations else None
+            tr = Tracker(dyn, make_sampler(name, over), st)
+            r = tr.track(ref, trials=1 if pd else a.trials, seed=0)
             secs = time.time() - t0
             f = r.best.frames_done
             sim_j = dyn.features(r.best.states).joints
-            ref_j = dyn.features(dyn.reference_states(ref)[:f]).joints
+            ref_j = tr.ref_feat.joints[:f]  # the tracked reference (grounded when configured)
             mp = metrics.mpjpe(sim_j, ref_j)  # mm, root-relative
             es = metrics.smoothness_error(sim_j, ref_j)[0] if f > 3 else float("nan")
             skate = metrics.foot_skating(sim_j, fps=30.0) if f > 2 else float("nan")
             pen = metrics.ground_penetration(sim_j)
             print(
                 f"{clip} {name}: success {sum(t.success for t in r.trials)}/{len(r.trials)} "
-                f"frames {f}/{ref.num_frames} mpjpe {mp:.1f} e_s {es:.2f} skate {skate:.3f} pen {pen:.1f}mm "
-                f"{secs:.0f}s",
+                f"frames {f}/{ref.num_frames} restarts {[t.restarts for t in r.trials]} mpjpe {mp:.1f} "
+                f"e_s {es:.2f} skate {skate:.3f} (reference {metrics.foot_skating(ref_j, fps=30.0):.3f}) "
+                f"pen {pen:.1f}mm {secs:.0f}s",
                 flush=True,
             )
             pairs.append(f"{clip}_{name}_success={r.success_rate:.2f}")

@@ -8,13 +8,31 @@ num_saved: 20            # K
 sampling_hz: 30          # reference resampled to this rate; one target pose per frame
 max_resampling: 100      # redraws of candidates whose rollout is invalid (exploded), per round
 
+# PD target of frame t: q_bar = R(q~_t) exp(target_lead * w~_t) (+) dq, i.e. the reference pose fed
+# forward by its own velocity. The paper's PD tau = Kp (q_bar - q) - Kd w lags a moving reference by
+# (Kd/Kp) w = 0.1 s * w for every joint of its table: with q_bar = q~ the hips/knees lag 0.12/0.13 rad
+# on average (max 0.21/0.41) on the DeepMimic walk with the root held; with target_lead = Kd/Kp = 0.1 s
+# 0.03/0.03 (experiments/diagnose_tracking.py). 0 = the paper's q_bar = q~ + dq. The corrections dq
+# (what samplers and the prior produce) are relative to this lead target.
+target_lead: 0.1         # s
+# Shift the reference vertically so the lowest point of the character's feet over the clip is on z = 0
+# (flat ground only). DeepMimic clips on the FreeBody character sink 17.5 mm (walk) into the floor.
+ground_reference: true
+# A restart that fails again without passing the furthest frame reached goes back restart_back more
+# frames each time (a fall shows frames after the balance was lost).
+escalate_restarts: true
+
 # Weights of L_sam = L_tra + L_dyn + L_ban + L_reproj (paper: all 1; per-term weights make the units
 # comparable: rad^2, m^2, (rad/s)^2, (m/s)^2, px^2). Each term is a sum over joints of squared norms.
 weights:
   tra_pose: 1.0          # ||q - q~||^2, geodesic angle per joint (root orientation + 17 movable), rad^2
   tra_joints: 10.0       # ||j - j~||^2 over the 24 joints, m^2
-  dyn_pose: 0.01         # ||qdot - qdot~||^2, joint angular velocities, (rad/s)^2
-  dyn_joints: 0.1        # ||jdot - jdot~||^2, joint linear velocities, (m/s)^2
+  # The velocity terms are down-weighted: at 0.01 / 0.1 the (noisy, per-sample) joint angular
+  # velocities of the sampled arms and spine dominated L_sam on the walk (raw L_dyn_pose 300-12000
+  # (rad/s)^2, i.e. 3-120 weighted against 1-37 for tra_joints) and the search tracked velocities, not
+  # the pose: MPJPE 211 mm, 9-10 restarts per trial (uniform, N=200, K=10) against 126-169 mm, 0-7.
+  dyn_pose: 0.001        # ||qdot - qdot~||^2, joint angular velocities, (rad/s)^2
+  dyn_joints: 0.01       # ||jdot - jdot~||^2, joint linear velocities, (m/s)^2
   ban_ee: 10.0           # sum_m ||d^m - d~^m||^2, planar end-effector-to-CoM vectors, m^2
   ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
   reproj: 0.0001         # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera)
