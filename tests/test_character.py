@@ -4,21 +4,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from mocon.body import load_body_model
 from mocon.body.skeleton import JOINT_NAMES, MOVABLE_JOINTS, PHYSICAL_JOINTS
 from mocon.character import build_character, character_config, correction_bounds
 from mocon.cli import main
 from mocon.sim import Simulator, compile_model
-
-
-@pytest.fixture(scope="module")
-def body():
-    return load_body_model("free")
-
-
-@pytest.fixture(scope="module")
-def char(body):
-    return build_character(body)
 
 
 def _config(**mujoco_overrides):

@@ -5,7 +5,6 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from mocon.body import load_body_model
 from mocon.body.skeleton import MOVABLE_JOINTS
 from mocon.character import build_character, character_config
 from mocon.errors import MoconError
@@ -14,16 +13,6 @@ from mocon.sim.backend import SimBackend, make_simulator
 from mocon.sim.pybullet_backend import RAW_DIM, BulletWorld, PyBulletSimulator
 
 JV = 13 + 4 * len(MOVABLE_JOINTS)  # joint velocities in a raw PyBullet state
-
-
-@pytest.fixture(scope="module")
-def body():
-    return load_body_model("free")
-
-
-@pytest.fixture(scope="module")
-def char(body):
-    return build_character(body)
 
 
 @pytest.fixture(scope="module")

@@ -5,17 +5,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from mocon.body import load_body_model
 from mocon.body.skeleton import FEET
 from mocon.errors import MoconError
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic.synthetic import place_on_ground
 from mocon.viz import plots
-
-
-@pytest.fixture(scope="module")
-def body():
-    return load_body_model("free")
 
 
 @pytest.fixture(scope="module")

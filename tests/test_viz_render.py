@@ -6,8 +6,6 @@ import mujoco
 import numpy as np
 import pytest
 
-from mocon.body import load_body_model
-from mocon.character import build_character
 from mocon.errors import MoconError
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic.camera import Camera
@@ -15,16 +13,6 @@ from mocon.kinematic.synthetic import place_on_ground
 from mocon.viz import render
 
 W, H = 160, 120  # one 3D panel
-
-
-@pytest.fixture(scope="module")
-def body():
-    return load_body_model("free")
-
-
-@pytest.fixture(scope="module")
-def char(body):
-    return build_character(body)
 
 
 @pytest.fixture(scope="module")
