@@ -127,16 +127,22 @@ def _slice(seq: Sequence, n: int) -> Sequence:
     return replace(seq, joints=seq.joints[:n], keypoints=kp, motion=mo)
 
 
-def _virtual_view(seq: Sequence, seed: int) -> tuple[np.ndarray, Camera]:
-    """COCO-17 keypoints of the ground-truth joints the sequence maps to COCO, seen by an orbit camera."""
+def _virtual_view(seq: Sequence, truth: Motion | None, seed: int) -> tuple[np.ndarray, Camera]:
+    """COCO-17 keypoints seen by an orbit camera around the ground-truth pelvis: of the ground-truth
+    motion posed with FreeBody when the sequence has one (all 17 keypoints), else of the ground-truth
+    joints the sequence maps to COCO-17 (the others missing), with noise and drop-outs."""
     from mocon.eval.datasets.common import to_coco17
-    from mocon.kinematic.synthetic import orbit_camera
+    from mocon.kinematic.synthetic import observe, orbit_camera
 
     d, s = seq.smpl_pairs()
-    centre = (
-        seq.joints[:, d[0] : d[0] + 1] if len(s) and s[0] == 0 else seq.joints.mean(axis=1, keepdims=True)
-    )
+    pelvis = len(s) and s[0] == 0
+    centre = seq.joints[:, d[0] : d[0] + 1] if pelvis else seq.joints.mean(axis=1, keepdims=True)
     camera = orbit_camera(centre)
+    if truth is not None:
+        from mocon.body import load_body_model
+
+        obs = observe(truth, load_body_model("free"), camera, noise_px=NOISE_PX, dropout=DROPOUT, seed=seed)
+        return obs.keypoints, camera
     rng = np.random.default_rng(seed)
     pix = camera.project(seq.joints) + rng.normal(0.0, NOISE_PX, size=seq.joints.shape[:2] + (2,))
     conf = np.where(rng.random(seq.joints.shape[:2]) < DROPOUT, 0.0, 1.0)
@@ -160,7 +166,7 @@ def dataset_cases(
 ) -> list[EvalCase]:
     """Cases of a real benchmark (:func:`mocon.eval.datasets.load_dataset`), at 30 Hz; ``ci`` keeps two
     sequences of 12 frames. Sequences without keypoints or a camera are seen by a virtual orbit camera
-    (the ground-truth joints projected with noise and drop-outs; ``notes['observation'] = 'virtual'``).
+    (:func:`_virtual_view`; ``notes['observation'] = 'virtual'``).
     A scene mesh goes to the fit's interaction term; the simulator keeps the flat ground."""
     from mocon.eval.datasets import ALIASES, load_dataset
 
@@ -180,8 +186,9 @@ def dataset_cases(
         if size == "ci":
             seq = _slice(seq, 12)
         notes: dict[str, Any] = {"observation": "dataset"}
+        truth = _truth_of(seq)
         if seq.keypoints is None or seq.camera is None:
-            kp, cam = _virtual_view(seq, seed + i)
+            kp, cam = _virtual_view(seq, truth, seed + i)
             seq = replace(seq, keypoints=kp, camera=cam)
             notes["observation"] = "virtual"
         scene = None
@@ -192,7 +199,7 @@ def dataset_cases(
             if seq.scene_to_world is not None:
                 scene.apply_transform(seq.scene_to_world)
             notes["scene"] = str(seq.scene_mesh)
-        cases.append(EvalCase(seq, key, scene=scene, truth=_truth_of(seq), notes=notes))
+        cases.append(EvalCase(seq, key, scene=scene, truth=truth, notes=notes))
     if not cases:
         raise MoconError(f"{root}: no sequences of {name}")
     return cases
