@@ -297,7 +297,8 @@ def run_case(case: EvalCase, method: Method, out: Path, opts: EvalOptions) -> tu
         res["frames_tracked"] = [t.frames_done for t in result.trials]
     res.update(accuracy(case, pred))
     res.update({"success": success, "trials": trials, "fit_seconds": fit_s, "track_seconds": track_s,
-                "s_per_frame": (fit_s + track_s) / max(frames, 1), "frames": res.get("frames", frames),
+                "s_per_frame": (fit_s + track_s) / max(frames, 1), "case_frames": frames,
+                "frames": res.get("frames", frames),
                 "settings": {"n": size.num_samples, "k": size.num_saved, "trials": size.trials,
                              "fit_iterations_scale": size.fit_iterations_scale}})  # fmt: skip
     with atomic_path(path) as tmp:
@@ -329,7 +330,8 @@ def aggregate(results: list[dict[str, Any]], methods: list[Method]) -> dict[str,
                 )
             tr = [(r["success"], r["trials"]) for r in done if r.get("success") is not None]
             row["success"] = float(sum(s * t for s, t in tr) / sum(t for _, t in tr)) if tr else None
-            row["s_per_frame"] = float(sum(r["fit_seconds"] + r["track_seconds"] for r in done) / w.sum())
+            cost_frames = sum(r.get("case_frames", r["frames"]) for r in done)  # a fall still cost them
+            row["s_per_frame"] = float(sum(r["fit_seconds"] + r["track_seconds"] for r in done) / cost_frames)
             row["cases"] = len(done)
             if len(done) < len(rs):
                 first = next(r["unavailable"] for r in rs if "unavailable" in r)
