@@ -69,8 +69,9 @@ def test_time_warp_resamples_at_the_given_speed():
 
 def test_training_improves_and_the_command_writes_weights_atomically(tmp_path, capsys):
     motions = load_training_motions(["kick", "punch"])
-    short = train_prior(motions, epochs=2, seed=0, progress=False)
-    longer = train_prior(motions, epochs=40, seed=0, progress=False)
+    small = {"window": 20, "batch": 8, "seed": 0, "progress": False}  # small batches: seconds on 2 cores
+    short = train_prior(motions, epochs=2, **small)
+    longer = train_prior(motions, epochs=40, **small)
     assert reconstruction_error(longer.double(), motions[0]) < reconstruction_error(
         short.double(), motions[0]
     )
