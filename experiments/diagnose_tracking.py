@@ -69,16 +69,21 @@ def main() -> None:
         _, qv = sim.map.to_mujoco(fwd[t])
         errs.append(np.abs(v - qv).max())
     print(f"(1) max |qvel(state) - mj_differentiatePos| over frames: {max(errs):.2e}")
-    print(f"    ref root speed frame0 {np.linalg.norm(rs[0, Q_DIM:Q_DIM+3]):.3f} m/s, mean fwd speed "
-          f"{np.linalg.norm(rs[-1, :2] - rs[0, :2]) / ((T - 1) / ref.fps):.3f} m/s")
+    print(
+        f"    ref root speed frame0 {np.linalg.norm(rs[0, Q_DIM : Q_DIM + 3]):.3f} m/s, mean fwd speed "
+        f"{np.linalg.norm(rs[-1, :2] - rs[0, :2]) / ((T - 1) / ref.fps):.3f} m/s"
+    )
 
     # (2) ground
     lows = foot_min_z(sim, rs)
     feat = dyn.features(rs)
-    print(f"(2) ankle-box lowest z: min over clip {lows.min()*1000:.1f} mm, frame0 L/R "
-          f"{lows[0,0]*1000:.1f}/{lows[0,1]*1000:.1f} mm, per-frame min-of-feet median "
-          f"{np.median(lows.min(1))*1000:.1f} mm; foot joints z frame0 {feat.joints[0,[L_FOOT,R_FOOT],2]}")
-    print(f"    standing_height {dyn.character.standing_height:.3f}, ref pelvis z frame0 {rs[0,2]:.3f}")
+    print(
+        f"(2) ankle-box lowest z: min over clip {lows.min() * 1000:.1f} mm, frame0 L/R "
+        f"{lows[0, 0] * 1000:.1f}/{lows[0, 1] * 1000:.1f} mm, per-frame min-of-feet median "
+        f"{np.median(lows.min(1)) * 1000:.1f} mm; foot joints z frame0 {feat.joints[0, [L_FOOT, R_FOOT], 2]}"
+    )
+    print(f"    grounding offset (lowest foot point over the clip): {dyn.ground_offset(rs) * 1000:.1f} mm")
+    print(f"    standing_height {dyn.character.standing_height:.3f}, ref pelvis z frame0 {rs[0, 2]:.3f}")
 
     # (3) open loop PD
     for lag in (0, 1):
@@ -93,9 +98,11 @@ def main() -> None:
             f = r.features
             if f.joints[0, 0, 2] < 0.6 * feat.joints[t, 0, 2]:
                 break
-        print(f"(3) PD targets ref[t{'+1' if lag else ''}]: reached frame {t}/{T-1}: root x,y sim "
-              f"{f.joints[0,0,:2]} ref {feat.joints[t,0,:2]}; Lfoot sim {f.joints[0,L_FOOT,:2]} ref "
-              f"{feat.joints[t,L_FOOT,:2]}")
+        print(
+            f"(3) PD targets ref[t{'+1' if lag else ''}]: reached frame {t}/{T - 1}: root x,y sim "
+            f"{f.joints[0, 0, :2]} ref {feat.joints[t, 0, :2]}; Lfoot sim {f.joints[0, L_FOOT, :2]} ref "
+            f"{feat.joints[t, L_FOOT, :2]}"
+        )
 
     # (4) one frame from the reference state with the reference target
     from mocon.control.losses import loss_terms
@@ -108,8 +115,51 @@ def main() -> None:
         terms = loss_terms(r.features, feat[t : t + 1])
         for k, v in terms.items():
             tot.setdefault(k, []).append(w[k] * float(v[0]))
-    print("(4) one-frame-from-ref weighted terms (mean over frames): "
-          + " ".join(f"{k}={np.mean(v):.3f}" for k, v in tot.items()))
+    print(
+        "(4) one-frame-from-ref weighted terms (mean over frames): "
+        + " ".join(f"{k}={np.mean(v):.3f}" for k, v in tot.items())
+    )
+    # (5) PD lag with the root held on the reference in the air (targets q~_t, and with the lead)
+    from mocon.body.skeleton import MOVABLE_JOINTS
+    from mocon.control.losses import rotation_distance_sq
+    from mocon.control.tracker import lead_targets
+
+    air = rs.copy()
+    air[:, 2] += 1.0
+    names = [j.name for j in MOVABLE_JOINTS]
+    for lead in (0.0, 0.1):
+        tg = lead_targets(air, lead)
+        s = air[:1].copy()
+        errs = []
+        for t in range(1, T):
+            s[0, :6], s[0, Q_DIM : Q_DIM + 6] = air[t - 1, :6], air[t - 1, Q_DIM : Q_DIM + 6]
+            s = dyn.rollout(s, tg[t][None, None]).states.copy()
+            d = rotation_distance_sq(s[0, 6:Q_DIM].reshape(17, 3), air[t, 6:Q_DIM].reshape(17, 3))
+            errs.append(np.sqrt(d))
+        e = np.array(errs)
+        print(
+            f"(5) in-air PD lag, target_lead {lead}: "
+            + " ".join(f"{names[i]}={e[:, i].mean():.2f}/{e[:, i].max():.2f}" for i in (0, 1, 2))
+            + " rad (mean/max)"
+        )
+
+    # (6) reference CoM vs the stance foot (lateral), right single support
+    off = dyn.ground_offset(rs)
+    g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "right_ankle")
+    d = mujoco.MjData(m)
+    gaps = []
+    for t in range(3, min(T, 18)):
+        qpos, _ = sim.map.to_mujoco(rs[t])
+        qpos[2] -= off
+        d.qpos[:] = qpos
+        mujoco.mj_kinematics(m, d)
+        c = np.array([[a, b, z] for a in (-1, 1) for b in (-1, 1) for z in (-1, 1)]) * m.geom_size[g]
+        p = d.geom_xpos[g] + c @ d.geom_xmat[g].reshape(3, 3).T
+        gaps.append(feat.com[t, 1] - p[:, 1].max())
+    print(
+        f"(6) frames 3-17 (left swing): reference CoM y minus the stance (right) foot's inner edge y: "
+        f"{np.min(gaps) * 1000:.0f}..{np.max(gaps) * 1000:.0f} mm (> 0: CoM outside the support)"
+    )
     dyn.close()
 
 
