@@ -66,15 +66,17 @@ def one_frame(dyn, sampler, states, refs, n, rng):
     return np.nanmean(best), np.nanmean(mean), float(np.mean(success))
 
 
-def samplers(weights: Path):
+def samplers(weights: Path, lead: float | None = 0.0):
+    """``lead``: the prior's base-target shift (0 for part 1, which simulates q~ + dq; None: the
+    tracker's ``control.yaml`` target_lead)."""
     out = {
         "uniform": make_sampler("uniform"),
         "gaussian": make_sampler("gaussian"),
         "cmaes": CMAESSampler(popsize=6, generations=1, sigma0=0.01, warm_start=False),
-        "prior": PriorSampler(weights / "prior_two-branch.pt"),
+        "prior": PriorSampler(weights / "prior_two-branch.pt", target_lead=lead),
     }
     if (weights / "prior_kl.pt").is_file():
-        out["prior w/o two-branch"] = PriorSampler(weights / "prior_kl.pt")
+        out["prior w/o two-branch"] = PriorSampler(weights / "prior_kl.pt", target_lead=lead)
     return out
 
 
@@ -111,7 +113,7 @@ def main() -> None:
         print("\n| sampler | clip | N | success | mean L_sam |\n|---|---|---|---|---|")
         for clip in a.track:
             motion = load_deepmimic(clip, fps=30, rest=dyn.character.rest_joints)
-            for name, smp in samplers(a.weights).items():
+            for name, smp in samplers(a.weights, lead=None).items():
                 if isinstance(smp, CMAESSampler):
                     smp = CMAESSampler(popsize=6, generations=max(1, a.track_n // 60), sigma0=0.01)
                 st = TrackSettings.from_config(num_samples=a.track_n, num_saved=10)

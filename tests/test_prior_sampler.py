@@ -61,7 +61,7 @@ def _mean_loss(dyn, smp, states, ref, n=16, seed=0):
 
 def test_trained_prior_beats_untrained_on_heldout_pairs(dyn, heldout):
     states, ref = heldout
-    trained = PriorSampler()
+    trained = PriorSampler(target_lead=0.0)  # score_corrections simulates q~ + dq, as the training data
     torch_seed = 0
     import torch
 
@@ -69,7 +69,7 @@ def test_trained_prior_beats_untrained_on_heldout_pairs(dyn, heldout):
     fresh = Prior(trained.model.net_cfg, trained.model.encoder.free.numpy())
     # same input normalisation: only the learnt weights differ
     fresh.encoder.norm.load_state_dict(trained.model.encoder.norm.state_dict())
-    untrained = PriorSampler(fresh)
+    untrained = PriorSampler(fresh, target_lead=0.0)
     l_trained = _mean_loss(dyn, trained, states, ref)
     l_untrained = _mean_loss(dyn, untrained, states, ref)
     assert l_trained < l_untrained, (l_trained, l_untrained)

@@ -36,7 +36,10 @@ class PriorSampler(Sampler):
     rounds = 1
 
     def __init__(
-        self, weights: str | os.PathLike[str] | Prior | None = None, sigma_scale: float | None = None
+        self,
+        weights: str | os.PathLike[str] | Prior | None = None,
+        sigma_scale: float | None = None,
+        target_lead: float | None = None,
     ):
         if isinstance(weights, Prior):
             self.model = weights
@@ -50,6 +53,8 @@ class PriorSampler(Sampler):
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"prior sampler: sigma scale must be positive, got {scale}")
         self.sigma_scale = float(scale)
+        lead = config.load("control").get("target_lead", 0.0) if target_lead is None else target_lead
+        self.target_lead = float(lead)
         self.lower, self.upper = correction_bounds()
         self._mu = np.zeros((0, NUM_ACTUATED_DOF))
         self._sigma = np.zeros((0, NUM_ACTUATED_DOF))
@@ -71,8 +76,20 @@ class PriorSampler(Sampler):
         self, states: np.ndarray, reference: ReferenceFrame, n: int, rng: np.random.Generator
     ) -> np.ndarray:
         self._last_reference = reference
-        self._mu, self._sigma = self.distribution(states, np.asarray(reference.state)[:Q_DIM])
+        mu, self._sigma = self.distribution(states, np.asarray(reference.state)[:Q_DIM])
+        self._mu = mu + self._base_offset(reference)
         return self._draw(self._mu, self._sigma, n, rng)
+
+    def _base_offset(self, reference: ReferenceFrame) -> np.ndarray:
+        """The prior's corrections are relative to q~_t (the paper's target q~ + dq, as in its training
+        data); the tracker adds them to its base target ``R(q~) exp(target_lead w~)``
+        (``control.yaml`` ``target_lead``): shift by ``q~ - base`` so the absolute targets agree."""
+        if self.target_lead == 0.0:
+            return np.zeros(NUM_ACTUATED_DOF)
+        from mocon.control.tracker import lead_targets
+
+        ref = np.asarray(reference.state, dtype=np.float64)[None]
+        return ref[0, 6:Q_DIM] - lead_targets(ref, self.target_lead)[0]
 
     def redraw(self, state_index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         idx = np.asarray(state_index, dtype=int)
