@@ -84,7 +84,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("data", type=Path, help="held-apart prior-data directory")
     ap.add_argument("--weights", type=Path, required=True, help="weights dir with prior_two-branch.pt")
-    ap.add_argument("--n", type=int, nargs="+", default=[50, 200, 1000])
+    ap.add_argument("--n", type=int, nargs="*", default=[50, 200, 1000], help="none: skip part 1")
     ap.add_argument("--pairs", type=int, default=48)
     ap.add_argument("--track", nargs="*", default=None, help="clips to track (e.g. kick jump)")
     ap.add_argument("--track-n", type=int, default=200)

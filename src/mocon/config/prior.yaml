@@ -50,4 +50,6 @@ train:
 
 # Use as a sampler of the tracker.
 sampler:
-  sigma_scale: 1.0         # multiplies the encoder's sigma when drawing corrections
+  # Multiplies the encoder's sigma when drawing corrections. 4: best L_sam of 50-200 draws on the
+  # held-apart kick/jump pairs 1.34/1.29 against 1.40/1.39 at 1 (the KL-fitted CMA-ES stds are narrow).
+  sigma_scale: 4.0
