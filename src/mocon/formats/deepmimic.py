@@ -49,13 +49,15 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from mocon.body.skeleton import JOINT_INDEX, NUM_JOINTS, PARENTS
 from mocon.errors import MoconError
-from mocon.formats.retarget import Y_UP_TO_Z_UP, resample_times, retarget
+from mocon.formats.leg_ik import KNEE_AXIS, LEGS, solve_leg_ik
+from mocon.formats.retarget import Y_UP_TO_Z_UP, resample_times, rest_offsets, retarget
 from mocon.motion import Motion
 
 URDF_SCALE = 0.25  # humanoid_stable_pd.py loads humanoid.urdf with globalScaling=0.25
@@ -330,15 +332,47 @@ def clip_forward_kinematics(frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     return pos, rot
 
 
+def leg_scale(target_rest: np.ndarray) -> float:
+    """Target leg length over DeepMimic's: mean over both legs of (thigh + shin), hip to ankle."""
+    src, tgt = source_rest_points(), np.asarray(target_rest, dtype=np.float64)
+
+    def leg(r: np.ndarray) -> float:
+        return float(np.mean([
+            np.linalg.norm(r[k] - r[h]) + np.linalg.norm(r[a] - r[k]) for h, k, a in LEGS.values()
+        ]))  # fmt: skip
+
+    return leg(tgt) / leg(src)
+
+
 def retarget_frames(
-    frames: np.ndarray, target_rest: np.ndarray | None = None
+    frames: np.ndarray, target_rest: np.ndarray | None = None, preserve_feet: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """SMPL poses (T, 24, 3) and trans (T, 3), Z-up world, of DeepMimic rows, one per row."""
+    """SMPL poses (T, 24, 3) and trans (T, 3), Z-up world, of DeepMimic rows, one per row.
+
+    With ``preserve_feet`` (foot-preserving retarget, for a target whose proportions differ from
+    DeepMimic's, e.g. a body model's rest skeleton): the whole clip is scaled about the world origin by
+    ``s = leg_scale(target_rest)`` (root trajectory ``s * root``, so the ground z = 0 and planted feet
+    stay put), every joint is first matched by bone direction as usual, then the legs are solved by
+    :func:`mocon.formats.leg_ik.solve_leg_ik` so each ankle lands at ``s`` times DeepMimic's own ankle
+    position (:func:`clip_forward_kinematics`), i.e. at the source's ankle-to-pelvis offset scaled by
+    the leg-length ratio, lateral offset included, whatever the target's hip width; each foot keeps the
+    clip's world orientation. The knee hinge axis is DeepMimic's knee axis carried into the target's
+    thigh frame (``A_hip^T e_x``, see :mod:`mocon.formats.retarget`). The support geometry (feet under
+    the body) is then the clip's, scaled by ``s``.
+    """
     target = rest_joints() if target_rest is None else np.asarray(target_rest, dtype=np.float64)
-    _, rot = clip_forward_kinematics(frames)
+    pos, rot = clip_forward_kinematics(frames)
     seg = Y_UP_TO_Z_UP @ rot[:, _SEGMENT] @ B_SMPL_TO_DM  # W Q B for each SMPL joint's link
     root = frames[:, 1:4] @ Y_UP_TO_Z_UP.T
-    return retarget(seg, source_rest_points(), root, target, _SEGMENT)
+    if not preserve_feet:
+        return retarget(seg, source_rest_points(), root, target, _SEGMENT)
+    s = leg_scale(target)
+    poses, trans = retarget(seg, source_rest_points(), s * root, target, _SEGMENT)
+    offsets = rest_offsets(target, source_rest_points(), _SEGMENT)
+    ankles = {side: s * pos[:, DM_LINKS.index(f"{side}_ankle")] @ Y_UP_TO_Z_UP.T for side in LEGS}
+    axes = {side: offsets[h].T @ KNEE_AXIS for side, (h, _, _) in LEGS.items()}
+    poses, _ = solve_leg_ik(poses, trans, target, ankles, axes)
+    return poses, trans
 
 
 def load_deepmimic(
@@ -347,6 +381,7 @@ def load_deepmimic(
     rest: np.ndarray | None = None,
     shape: np.ndarray | None = None,
     body_model: str = "free",
+    body: Any = None,
 ) -> Motion:
     """A DeepMimic clip as a :class:`Motion` on the SMPL tree (Z-up world).
 
@@ -356,11 +391,26 @@ def load_deepmimic(
             whole number within 0.1 %: the files round durations to 0.03333 s). Rows are placed
             at their own time stamps and resampled (slerp) when ``fps`` is given or durations vary.
         rest: (24, 3) rest skeleton to retarget to (default :func:`rest_joints`); ``trans`` is relative
-            to its pelvis.
+            to its pelvis. Bone directions only (the feet land where the target's proportions put them).
         shape, body_model: stored in the Motion (default zeros(10), ``free``).
+        body: a body model (duck-typed: ``rest_joints(shape tensor)``, ``model_id``, ``num_betas``).
+            When given, the clip is retargeted onto its rest skeleton for ``shape`` (default zeros) with
+            the foot-preserving retarget (:func:`retarget_frames` with ``preserve_feet``): the clip
+            scaled by the leg-length ratio, ankles where the scaled clip puts them, feet oriented as in
+            the clip; ``body_model`` becomes ``body.model_id``. Not together with ``rest``.
     """
+    feet = body is not None
+    if feet:
+        import torch
+
+        if rest is not None:
+            raise MoconError("load_deepmimic: give either rest or body, not both")
+        shape = np.zeros(int(body.num_betas)) if shape is None else np.asarray(shape, dtype=np.float64)
+        with torch.no_grad():
+            rest = np.asarray(body.rest_joints(torch.as_tensor(shape, dtype=torch.float64)), dtype=np.float64)
+        body_model = str(body.model_id)
     clip = read_clip(name)
-    poses, trans = retarget_frames(clip.frames, rest)
+    poses, trans = retarget_frames(clip.frames, rest, preserve_feet=feet)
     dur = clip.frames[:-1, 0] if clip.frames.shape[0] > 1 else np.array([1.0 / 30.0])
     own_fps = 1.0 / float(np.median(dur))
     if abs(own_fps - round(own_fps)) < 1e-3 * own_fps:  # durations are rounded (0.03333 s): 30 fps
