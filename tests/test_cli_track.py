@@ -102,3 +102,15 @@ def test_track_bad_inputs(reference, tmp_path, capsys):
     assert "not finite at frame 2" in capsys.readouterr().err
     assert main(_args(reference, tmp_path / "o4", "--sampler", "bogus")) == 2
     assert "unknown sampler" in capsys.readouterr().err
+
+
+def test_track_runs_on_the_pybullet_backend(reference, tmp_path):
+    out = tmp_path / "pb"
+    code = main(["track", str(reference), "-o", str(out), "--sampler", "uniform", "-n", "8", "-k", "2",
+                 "--sim", "pybullet", "--threads", "0"])  # fmt: skip
+    assert code == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["frames_done"][0] >= 2
+    phys = Motion.load(out / "motion.npz")
+    assert np.isfinite(phys.poses).all() and phys.num_frames == summary["frames_done"][0]
+    assert json.loads((out / "checkpoint" / "meta.json").read_text())["sim"] == "pybullet"

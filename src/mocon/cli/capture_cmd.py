@@ -16,7 +16,8 @@ N = Annotated[int | None, typer.Option("-n", help="Samples per frame N (default 
 K = Annotated[int | None, typer.Option("-k", help="Saved states K (default 20).")]
 Trials = Annotated[int, typer.Option(help="Independent tracking trials.")]
 Seed = Annotated[int, typer.Option(help="Seed of the first trial.")]
-Threads = Annotated[int, typer.Option(help="Simulation threads.")]
+Threads = Annotated[int, typer.Option(help="Simulation threads (PyBullet: worker processes).")]
+Sim = Annotated[str, typer.Option(help="Simulator: mujoco | pybullet (the paper's).")]
 NoRender = Annotated[bool, typer.Option("--no-render", help="Skip the video and the report.")]
 DEMO_OUT = Path("out/demo")
 Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bars.")]
@@ -40,14 +41,15 @@ def capture(
     max_frames: Annotated[int | None, typer.Option(help="Use only the first frames.")] = None,
     smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,
     sampler: Sampler = "prior", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
-    seed: Seed = 0, threads: Threads = 2, no_render: NoRender = False, quiet: Quiet = False,
+    seed: Seed = 0, threads: Threads = 2, sim: Sim = "mujoco", no_render: NoRender = False,
+    quiet: Quiet = False,
 ) -> None:  # fmt: skip
     """Capture a physically plausible motion from SOURCE into OUT."""
     from mocon.pipeline.capture import capture as run
 
     opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
-                          threads=threads, camera=camera, fps=fps, max_frames=max_frames, smpl_path=smpl_path,
-                          render=not no_render, progress=not quiet)  # fmt: skip
+                          threads=threads, sim=sim, camera=camera, fps=fps, max_frames=max_frames,
+                          smpl_path=smpl_path, render=not no_render, progress=not quiet)  # fmt: skip
     _report(run(source, out, opts))
 
 

@@ -51,6 +51,7 @@ def track(
     trials: Annotated[int, typer.Option("--trials", help="Independent trials (success rate).")] = 1,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the first trial.")] = 0,
     threads: Annotated[int, typer.Option("--threads", help="Simulation threads.")] = 2,
+    sim: Annotated[str, typer.Option("--sim", help="Simulator: mujoco | pybullet (the paper's).")] = "mujoco",
     prior: Annotated[
         Path | None, typer.Option("--prior", help="Prior weights for --sampler prior (default: shipped).")
     ] = None,
@@ -94,8 +95,9 @@ def track(
         "k": settings.num_saved,
         "trials": trials,
         "seed": seed,
+        "sim": sim,
     }
-    dyn = MujocoDynamics.create(body, shape, nthread=threads, keypoints=kp is not None)
+    dyn = MujocoDynamics.create(body, shape, nthread=threads, keypoints=kp is not None, sim=sim)
     try:
         t0 = time.time()
         tracker = Tracker(dyn, smp, settings, camera=cam)

@@ -1,4 +1,5 @@
-"""The tracker's view of the simulator: :class:`mocon.sim.Simulator` behind the ``Dynamics`` protocol.
+"""The tracker's view of the simulator: a :class:`mocon.sim.backend.SimBackend` (MuJoCo's
+:class:`~mocon.sim.Simulator` or PyBullet's) behind the ``Dynamics`` protocol.
 
 Reference states. The 30 Hz reference becomes 114-D character states (:func:`mocon.sim.motion_states`);
 the velocities the losses compare with (L_dyn, L_ban) are central differences
@@ -24,7 +25,8 @@ from mocon.control.losses import Features
 from mocon.control.tracker import Rollout
 from mocon.errors import MoconError
 from mocon.motion import Motion
-from mocon.sim import Simulator, motion_states, state_to_pose, states_to_motion
+from mocon.sim import motion_states, state_to_pose, states_to_motion
+from mocon.sim.backend import SimBackend, make_simulator
 from mocon.sim.state import Q_DIM
 
 
@@ -38,9 +40,9 @@ def central_velocities(states: np.ndarray) -> np.ndarray:
 
 
 class MujocoDynamics:
-    """:class:`mocon.control.tracker.Dynamics` on a MuJoCo :class:`~mocon.sim.Simulator`."""
+    """:class:`mocon.control.tracker.Dynamics` on a simulator backend (MuJoCo by default)."""
 
-    def __init__(self, simulator: Simulator, body: Any = None, keypoints: bool = False) -> None:
+    def __init__(self, simulator: SimBackend, body: Any = None, keypoints: bool = False) -> None:
         self.sim = simulator
         self.character = simulator.character
         self.body = body
@@ -51,12 +53,15 @@ class MujocoDynamics:
 
     @classmethod
     def create(
-        cls, body: Any, shape: Any = None, terrain: Any = None, nthread: int = 2, keypoints: bool = False
-    ) -> MujocoDynamics:
+        cls, body: Any, shape: Any = None, terrain: Any = None, nthread: int = 2, keypoints: bool = False,
+        sim: str = "mujoco",
+    ) -> MujocoDynamics:  # fmt: skip
+        """Dynamics of the character for ``body``/``shape`` in the simulator ``sim`` (``mujoco`` or
+        ``pybullet``: :func:`mocon.sim.backend.make_simulator`; ``nthread`` threads or processes)."""
         from mocon.character import build_character
 
         character = build_character(body, shape)
-        return cls(Simulator(character, terrain, nthread=nthread), body=body, keypoints=keypoints)
+        return cls(make_simulator(sim, character, terrain, workers=nthread), body=body, keypoints=keypoints)
 
     def close(self) -> None:
         self.sim.close()

@@ -46,6 +46,7 @@ class CaptureOptions:
     trials: int = 1
     seed: int = 0
     threads: int = 2
+    sim: str = "mujoco"  # simulator backend: mujoco | pybullet
     camera: Path | None = None
     fps: float | None = None  # frame rate of inputs that carry none (video, WHAM, GVHMR)
     max_frames: int | None = None
@@ -194,8 +195,9 @@ def capture(
     settings = TrackSettings.from_config(num_samples=opts.num_samples, num_saved=opts.num_saved)
     meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
             "k": settings.num_saved, "trials": opts.trials, "seed": opts.seed,
-            "prior": None if opts.prior is None else str(opts.prior)}  # fmt: skip
-    dyn = MujocoDynamics.create(body, reference.shape, nthread=opts.threads, keypoints=kp is not None)
+            "prior": None if opts.prior is None else str(opts.prior), "sim": opts.sim}  # fmt: skip
+    dyn = MujocoDynamics.create(body, reference.shape, nthread=opts.threads, keypoints=kp is not None,
+                                sim=opts.sim)  # fmt: skip
     try:
         tracker = Tracker(dyn, _sampler(opts), settings, camera=camera)
         result = run_tracking(tracker, reference, kp, out / "checkpoint", meta, opts.trials, opts.seed,
