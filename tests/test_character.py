@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from mocon.body.skeleton import JOINT_NAMES, MOVABLE_JOINTS, PHYSICAL_JOINTS
-from mocon.character import build_character, character_config, correction_bounds
+from mocon.character import build_character, character_config
 from mocon.cli import main
 from mocon.sim import Simulator, compile_model
 
@@ -42,12 +42,6 @@ def test_shapes_change_bones_not_mass(body):
     assert np.abs(a.bone_lengths() - b.bone_lengths()).max() > 0.01
     for ch in (a, b):
         assert float(compile_model(ch).body_mass.sum()) == pytest.approx(53.5, abs=1e-9)
-
-
-def test_correction_bounds_table():
-    b = correction_bounds()
-    assert b.shape == (51, 2) and (b[:, 0] <= b[:, 1]).all()
-    assert tuple(b[3]) == (-0.3, 1.57)  # left knee x
 
 
 def _stand(char, seconds=5.0):

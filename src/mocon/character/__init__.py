@@ -7,7 +7,6 @@ from mocon.character.builder import (
     build_character,
     character_config,
     character_from_arrays,
-    correction_bounds,
 )
 
 __all__ = [
@@ -17,5 +16,4 @@ __all__ = [
     "build_character",
     "character_config",
     "character_from_arrays",
-    "correction_bounds",
 ]

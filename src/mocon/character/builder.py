@@ -25,7 +25,8 @@ the table's, the centre of mass at the box centre; the total is 53.5 kg for ever
 Joint limits. The table "limitations of joint rotations for CMA-ES" bounds the *correction* added to a
 reference pose by the sampler, not the joint itself (a reference knee at 1.2 rad plus a correction of
 1.0 is a legal 2.2 rad knee; a ball joint's MuJoCo range is a single cone angle anyway), so the
-character has no joint range limits; the sampler applies the bounds (:func:`correction_bounds`).
+character has no joint range limits; the sampler applies the bounds
+(:func:`mocon.control.samplers.correction_bounds`).
 
 PD. Three ``position`` actuators per ball joint with ``gear`` = the joint's x, y, z axes. For a ball
 joint MuJoCo defines the actuator length as ``gear . r`` with ``r`` the joint's axis-angle vector and
@@ -57,7 +58,6 @@ from mocon.body.model import BodyModel, LinkBoxes
 from mocon.body.skeleton import (
     FEET,
     JOINT_NAMES,
-    MOVABLE_JOINTS,
     NUM_JOINTS,
     PARENTS,
     PHYSICAL_JOINTS,
@@ -176,17 +176,6 @@ def _as_np(x: Any) -> np.ndarray:
 def character_config() -> dict[str, Any]:
     """The character tables (``config/character.yaml``)."""
     return cfg.load("character")
-
-
-def correction_bounds() -> np.ndarray:
-    """(51, 2) lower/upper correction bound per DOF of the 51-D target (CMA-ES table), radians."""
-    bounds = character_config()["bounds"]
-    out = np.empty((3 * len(MOVABLE_JOINTS), 2))
-    for i, j in enumerate(MOVABLE_JOINTS):
-        b = bounds[j.name]
-        for k in range(3):
-            out[3 * i + k] = (b[2 * k], b[2 * k + 1])
-    return out
 
 
 def build_character(body: BodyModel, shape: Any = None, *, config: dict[str, Any] | None = None) -> Character:
