@@ -1,7 +1,7 @@
 """Success rate and quality of the samplers on DeepMimic clips, flat ground (not part of the tests).
 
     python experiments/track_samplers.py [--clips walk run jump kick] [--samplers none uniform gaussian cmaes]
-        [--trials 3] [-n 1000 -k 20] [--frames 0]
+        [--trials 3] [-n 1000 -k 20] [--frames 0] [--retarget ik|dir]
 
 Per clip and sampler: success over the trials, and for the best trial MPJPE to the reference (mm),
 e_S (smoothness), foot skating and ground penetration from ``mocon.eval.metrics``. Prints one line
@@ -30,12 +30,19 @@ def main() -> None:
     ap.add_argument("-k", type=int, default=20)
     ap.add_argument("--frames", type=int, default=0, help="truncate clips (0: whole clip)")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--retarget", choices=["ik", "dir"], default="ik",
+                    help="ik: foot-preserving (body=FreeBody); dir: bone directions (rest=)")  # fmt: skip
     ap.add_argument("--generations", type=int, default=0, help="CMA-ES generations (0: control.yaml)")
     a = ap.parse_args()
-    dyn = MujocoDynamics.create(load_body_model("free"), nthread=a.threads)
+    body = load_body_model("free")
+    dyn = MujocoDynamics.create(body, nthread=a.threads)
     pairs = []
     for clip in a.clips:
-        ref = load_deepmimic(clip, fps=30, rest=dyn.character.rest_joints)
+        ref = (
+            load_deepmimic(clip, fps=30, body=body)
+            if a.retarget == "ik"
+            else load_deepmimic(clip, fps=30, rest=dyn.character.rest_joints)
+        )
         if a.frames:
             ref = ref.slice(0, a.frames)
         for name in a.samplers:

@@ -29,7 +29,9 @@ def _load_reference(ref: str) -> Motion:
     from mocon.formats.deepmimic import is_clip, load_deepmimic
 
     if is_clip(ref):
-        return load_deepmimic(ref, fps=30.0)
+        from mocon.body import load_body_model
+
+        return load_deepmimic(ref, fps=30.0, body=load_body_model("free"))
     raise MoconError(f"{ref}: no such file (a motion .npz or a DeepMimic clip name)")
 
 

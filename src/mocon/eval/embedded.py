@@ -84,7 +84,7 @@ def embedded_cases(size: str = "ci", seed: int = 0) -> list[EvalCase]:
     body = load_body_model("free")
     cases = []
     for clip, az, frames in embedded_specs(size):
-        truth = place_on_ground(load_deepmimic(clip, fps=EVAL_FPS), body)
+        truth = place_on_ground(load_deepmimic(clip, fps=EVAL_FPS, body=body), body)
         if frames is not None:
             truth = truth.slice(0, min(frames, truth.num_frames))
         joints = pose(truth, body).joints.numpy()

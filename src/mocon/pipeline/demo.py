@@ -24,7 +24,7 @@ def demo(out_dir: str | Path, clip: str = "walk", opts: CaptureOptions | None = 
     """Observe ``clip`` through a virtual camera and capture it into ``out_dir`` (resumable)."""
     out = Path(out_dir)
     body = load_body_model("free")
-    truth = place_on_ground(load_deepmimic(clip, fps=30.0), body)
+    truth = place_on_ground(load_deepmimic(clip, fps=30.0, body=body), body)
     obs = observe(truth, body, noise_px=noise_px, dropout=dropout, seed=seed)
     kp_path, cam_path = out / "observation" / "keypoints.json", out / "observation" / "camera.json"
     if not kp_path.is_file():
