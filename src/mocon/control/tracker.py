@@ -41,6 +41,7 @@ from mocon.control.losses import TERMS, Features, loss_sam, loss_terms, weights_
 from mocon.control.samplers import ReferenceFrame, Sampler
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
+from mocon.formats.keypoints import KeypointTrack, read_keypoints
 from mocon.kinematic.camera import Camera
 from mocon.motion import Motion
 
@@ -145,26 +146,14 @@ class Keypoints2D:
     conf: np.ndarray
 
     @classmethod
+    def from_track(cls, track: KeypointTrack) -> Keypoints2D:
+        """The pixels and confidences of a :class:`~mocon.formats.keypoints.KeypointTrack`."""
+        return cls(track.keypoints[..., :2], track.keypoints[..., 2])
+
+    @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Keypoints2D:
-        """An npz with ``keypoints`` (T, 17, 3: x, y, confidence), or (T, 17, 2) and ``confidence``."""
-        p = Path(path)
-        if not p.is_file():
-            raise MoconError(f"{p}: no such file")
-        try:
-            with np.load(p, allow_pickle=False) as z:
-                data = {k: z[k] for k in z.files}
-        except (OSError, ValueError, EOFError) as exc:
-            raise MoconError(f"{p}: not a readable npz file ({exc})") from None
-        if "keypoints" not in data:
-            raise MoconError(f"{p}: missing field 'keypoints'")
-        kp = np.asarray(data["keypoints"], dtype=np.float64)
-        if kp.ndim != 3 or kp.shape[1] != NUM_KEYPOINTS or kp.shape[2] not in (2, 3):
-            raise MoconError(f"{p}: field 'keypoints' must be (T, 17, 3) or (T, 17, 2), got {kp.shape}")
-        if kp.shape[2] == 3:
-            return cls(kp[..., :2], kp[..., 2])
-        if "confidence" not in data:
-            return cls(kp, np.ones(kp.shape[:2]))
-        return cls(kp, np.asarray(data["confidence"], dtype=np.float64))
+        """Any keypoint file :func:`mocon.formats.keypoints.read_keypoints` reads (JSON formats, npz, npy)."""
+        return cls.from_track(read_keypoints(path))
 
     def resample(self, src_fps: float, fps: float, n_out: int) -> Keypoints2D:
         """Linear interpolation in time (missing detections stay missing at their nearest frames)."""
