@@ -41,6 +41,11 @@ directions with SMPL's T-pose arms); with another rest skeleton (a body model's)
 the same bone-direction match and joint positions differ only by the skeletons' rigid shapes: with
 FreeBody's mean T-pose directions and DeepMimic's lengths (:func:`smpl_direction_rest`) that is a
 constant 27 mm mean over the matched joints (12 mm hips/legs, 46 mm arms, 57 mm neck), whatever the clip.
+Onto a body model's own proportions (``load_deepmimic(body=...)``) the bone-direction match moves the
+feet (FreeBody's hips are 23 mm wider each side, its legs 5 % shorter: ankles 50-80 mm off the clip's,
+the walk's CoM outside the stance foot); there the foot-preserving retarget (:func:`retarget_frames`
+with ``preserve_feet``) scales the clip by the leg-length ratio and solves the legs analytically
+(:mod:`mocon.formats.leg_ik`) so the ankles land where the scaled clip puts them.
 """
 
 from __future__ import annotations

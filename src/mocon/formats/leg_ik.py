@@ -136,7 +136,7 @@ def solve_leg_ik(
         cos_b = ((d**2 - l1**2 - l2**2) / 2.0 - c) / np.maximum(rho, 1e-12)
         beta = np.arccos(np.clip(cos_b, -1.0, 1.0))
         knee = _rodrigues(n, phi0 + beta) @ k0
-        leg = np.einsum("tij,tj->ti", g_hip, u1 + knee @ u2)  # hip -> ankle with the new knee, before the swing
+        leg = np.einsum("tij,tj->ti", g_hip, u1 + knee @ u2)  # hip -> ankle, new knee, before the swing
         g_hip_new = min_rotations(leg, target - pos[:, h]) @ g_hip
         g_knee_new = g_hip_new @ knee
         local = {
