@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from conftest import stand
 from mocon.body.skeleton import JOINT_NAMES, MOVABLE_JOINTS, PHYSICAL_JOINTS
 from mocon.character import build_character, character_config
 from mocon.cli import main
@@ -45,28 +46,8 @@ def test_shapes_change_bones_not_mass(body):
 
 
 def _stand(char, seconds=5.0):
-    """Hold the rest pose by PD; ankle-pitch targets follow the centre of mass at 30 Hz.
-
-    The paper's gains alone cannot hold the body up as an inverted pendulum (ankle and knee
-    stiffness in series, ~340 Nm/rad, is below m g h ~ 450 Nm/rad), so, like the sampler would, the
-    targets are corrected every frame: ankle pitch += 2 * lean + 0.3 * lean rate.
-    """
-    ankles = [3 * [j.name for j in MOVABLE_JOINTS].index(n) for n in ("left_ankle", "right_ankle")]
     with Simulator(char) as sim:
-        s = sim.standing_state()
-        s[57 + 6 :] += np.random.default_rng(0).normal(scale=0.3, size=51)  # a push
-        fb = sim.frame(s, np.zeros((1, 51)))
-        heights = []
-        for _ in range(int(seconds * 30)):
-            com, cv = fb.com[0, 0], fb.com_vel[0, 0]
-            sup = fb.joints[0, 0][[7, 8, 10, 11]].mean(axis=0)
-            h = max(com[2] - sup[2], 0.1)
-            target = np.zeros(51)
-            target[ankles] = 2.0 * (sup[1] - com[1]) / h - 0.3 * cv[1] / h  # facing -Y
-            fb = sim.frame(fb.state[0, 0], target[None])
-            assert fb.valid.all()
-            heights.append(fb.state[0, 0, 2])
-        return np.array(heights)
+        return stand(sim, seconds)
 
 
 def test_stands_five_seconds_under_pd(char):

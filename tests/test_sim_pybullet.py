@@ -5,6 +5,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
+from conftest import stand
 from mocon.body.skeleton import MOVABLE_JOINTS
 from mocon.character import build_character, character_config
 from mocon.errors import MoconError
@@ -209,28 +210,10 @@ def test_explicit_pd_diverges_stable_pd_does_not(char):
     assert out["stable"][0] == 1.0 and out["stable"][1] < 30.0
 
 
-def _stand(sim, seconds):
-    """As tests/test_character.py: rest-pose targets, ankle pitch following the centre of mass."""
-    ankles = [3 * [j.name for j in MOVABLE_JOINTS].index(n) for n in ("left_ankle", "right_ankle")]
-    s = sim.standing_state()
-    s[57 + 6 :] += np.random.default_rng(0).normal(scale=0.3, size=51)
-    fb = sim.frame(s, np.zeros((1, 51)))
-    heights = []
-    for _ in range(int(seconds * 30)):
-        com, cv = fb.com[0, 0], fb.com_vel[0, 0]
-        sup = fb.joints[0, 0][[7, 8, 10, 11]].mean(axis=0)
-        h = max(com[2] - sup[2], 0.1)
-        target = np.zeros(51)
-        target[ankles] = 2.0 * (sup[1] - com[1]) / h - 0.3 * cv[1] / h
-        fb = sim.frame(fb.state[0, 0], target[None])
-        heights.append(fb.state[0, 0, 2] if fb.valid.all() else 0.0)
-    return np.array(heights)
-
-
 def test_stands_under_pd_like_mujoco(char, pb):
     with Simulator(char) as mj:
-        h_mj = _stand(mj, 1.0)
-    h_pb = _stand(pb, 1.0)
+        h_mj = stand(mj, 1.0)
+    h_pb = stand(pb, 1.0)
     assert h_mj.min() > 0.95 * char.standing_height
     assert h_pb.min() > 0.9 * char.standing_height
 
@@ -243,7 +226,7 @@ def test_falls_without_gains_like_mujoco(body, char):
     limp = build_character(body, config=conf)
     with Simulator(limp) as mj, PyBulletSimulator(limp) as pbl:
         for sim in (mj, pbl):
-            assert _stand(sim, 1.5)[-1] < 0.5 * char.standing_height
+            assert stand(sim, 1.5)[-1] < 0.5 * char.standing_height
 
 
 def test_short_horizon_close_to_mujoco(char, pb):
