@@ -53,7 +53,7 @@ import numpy as np
 
 from mocon.body.skeleton import MOVABLE_JOINTS
 from mocon.errors import MoconError
-from mocon.sim.rollout import FrameBatch, Kinematics, compile_model, frame_batch
+from mocon.sim.rollout import FrameBatch, Kinematics, compile_model, frame_args, frame_batch
 from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
 NUM_MOVABLE = len(MOVABLE_JOINTS)
@@ -723,22 +723,14 @@ class PyBulletSimulator:
         """
         if self._closed:
             raise MoconError("simulator is closed")
-        s = np.atleast_2d(np.asarray(states, dtype=np.float64))
-        if s.ndim != 2 or s.shape[1] != STATE_DIM:
-            raise MoconError(f"start states must be (K, {STATE_DIM}), got {np.shape(states)}")
+        s, t = frame_args(states, targets, 3 * NUM_MOVABLE)
         k = s.shape[0]
-        t = np.asarray(targets, dtype=np.float64)
-        if t.ndim == 2:
-            t = np.broadcast_to(t, (k,) + t.shape)
-        nu = 3 * NUM_MOVABLE
-        if t.ndim != 3 or t.shape[0] != k or t.shape[2] != nu:
-            raise MoconError(f"targets must be (K={k}, N, {nu}), got {np.shape(targets)}")
         n = t.shape[1]
         b = k * n
         starts = self.to_raw(s)
         qpos, _ = self.map.to_mujoco(s)
         index = np.repeat(np.arange(k), n)
-        flat = np.ascontiguousarray(t.reshape(b, nu))
+        flat = np.ascontiguousarray(t.reshape(b, t.shape[2]))
         if self._pool is None:
             res = self.world.run(starts, qpos, index, flat)
         else:

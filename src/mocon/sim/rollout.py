@@ -141,6 +141,20 @@ class Kinematics:
         return {"joints": joints, "joint_vel": joint_vel, "com": com / total, "com_vel": com_vel / total}
 
 
+def frame_args(states: Any, targets: Any, nu: int) -> tuple[np.ndarray, np.ndarray]:
+    """Start states as (K, 114) and targets as (K, N, nu) (an (N, nu) array is shared by every state)."""
+    s = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    if s.ndim != 2 or s.shape[1] != STATE_DIM:
+        raise MoconError(f"start states must be (K, {STATE_DIM}), got {np.shape(states)}")
+    k = s.shape[0]
+    t = np.asarray(targets, dtype=np.float64)
+    if t.ndim == 2:
+        t = np.broadcast_to(t, (k,) + t.shape)
+    if t.ndim != 3 or t.shape[0] != k or t.shape[2] != nu:
+        raise MoconError(f"targets must be (K={k}, N, {nu}), got {np.shape(targets)}")
+    return s, t
+
+
 def frame_batch(
     state: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, kin: dict[str, np.ndarray],
     contact: np.ndarray, valid: np.ndarray, k: int, n: int,
@@ -248,15 +262,8 @@ class Simulator:
             targets: (K, N, 51) axis-angle joint targets, or (N, 51) shared by every start state.
             warmstart: (K, nv) MuJoCo ``qacc_warmstart`` per start state (default zeros).
         """
-        s = np.atleast_2d(np.asarray(states, dtype=np.float64))
-        if s.ndim != 2 or s.shape[1] != STATE_DIM:
-            raise MoconError(f"start states must be (K, {STATE_DIM}), got {np.shape(states)}")
+        s, t = frame_args(states, targets, self.model.nu)
         k = s.shape[0]
-        t = np.asarray(targets, dtype=np.float64)
-        if t.ndim == 2:
-            t = np.broadcast_to(t, (k,) + t.shape)
-        if t.ndim != 3 or t.shape[0] != k or t.shape[2] != self.model.nu:
-            raise MoconError(f"targets must be (K={k}, N, {self.model.nu}), got {np.shape(targets)}")
         n = t.shape[1]
         b = k * n
         init = np.repeat(self.full_state(s), n, axis=0)
