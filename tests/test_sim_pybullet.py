@@ -211,10 +211,12 @@ def test_explicit_pd_diverges_stable_pd_does_not(char):
 
 
 def test_stands_under_pd_like_mujoco(char, pb):
+    """5 s as in test_character. Needs the contact term of the stable-PD prediction: without it the
+    ankles got ~20% of their PD torque and the body buckled after ~1.3 s."""
     with Simulator(char) as mj:
-        h_mj = stand(mj, 1.0)
-    h_pb = stand(pb, 1.0)
-    assert h_mj.min() > 0.95 * char.standing_height
+        h_mj = stand(mj, 5.0)
+    h_pb = stand(pb, 5.0)
+    assert h_mj.min() > 0.9 * char.standing_height
     assert h_pb.min() > 0.9 * char.standing_height
 
 

@@ -19,7 +19,10 @@ PD (supplement, "Sampling details"): before every one of the frame's 8 steps (24
 each spherical joint is recomputed from the simulated state, ``tau = clip(Kp (target - r) - Kd w, -F,
 F)`` per axis with ``r`` the joint's axis-angle and ``w`` its angular velocity (both in the child link
 frame, as in MuJoCo's ball-joint actuators), and applied in ``TORQUE_CONTROL``. PyBullet's two internal
-substeps hold that torque. Pitfalls handled here: the default spherical joint motors (a velocity
+substeps hold that torque. The default is stable PD (damping on the predicted end-of-step velocity);
+its prediction holds the contact points of the previous step half-rigid, else a loaded foot is
+predicted with its own tiny inertia and the ankles get ~20% of their torque (the body buckles).
+Pitfalls handled here: the default spherical joint motors (a velocity
 motor that fights any torque) are disabled first with zero force; applied torques are consumed by
 every ``stepSimulation`` so they are set before each step; ``restoreState`` restores positions,
 velocities and the contact cache but not motor settings, so the motors are disabled again after
@@ -250,6 +253,7 @@ class BulletWorld:
         if self.pd not in ("stable", "explicit"):
             raise MoconError(f"PyBullet PD must be 'stable' or 'explicit', got {self.pd!r}")
         self.dt = float(spec["dt"])
+        self.blend = float(spec.get("contact_blend", 0.5))
         # calculateMassMatrix orders the DOFs by link index; _link_rank maps that order to ours.
         self._by_link = sorted(self.joints)
         self._link_rank = np.array([self._by_link.index(j) for j in self.joints])
@@ -264,6 +268,11 @@ class BulletWorld:
 
             self._mj_model = mujoco.MjModel.from_xml_string(spec["mjcf"])
             self._mj_data = mujoco.MjData(self._mj_model)
+            # PyBullet link index (-1 = base) -> MuJoCo body id, for the contact Jacobians
+            names = {-1: p.getBodyInfo(self.body, physicsClientId=c)[0].decode()}
+            for j in range(p.getNumJoints(self.body, physicsClientId=c)):
+                names[j] = p.getJointInfo(self.body, j, physicsClientId=c)[12].decode()
+            self._mj_body = {j: self._mj_model.body(n).id for j, n in names.items()}
         self.touch_threshold = float(spec["touch_threshold"])
         self.max_root_speed = float(spec["max_root_speed"])
         self.max_joint_speed = float(spec["max_joint_speed"])
@@ -413,31 +422,56 @@ class BulletWorld:
         self._qvel_prev = qvel
         pd = np.zeros(57)
         pd[6:] = (self.kp * (e - self.dt * w) - self.kd * w).reshape(-1)
-        qacc = self._a_inv @ (pd + self._f_other)
+        x = pd + self._f_other
+        qacc = self._a_inv @ x
+        if self.contacts:
+            # The contact points of the last step as bilateral point constraints, J qacc = 0:
+            # qacc_c = A^-1 x - A^-1 J^T (J A^-1 J^T)^+ J A^-1 x. The prediction is the blend
+            # qacc_free + blend (qacc_c - qacc_free): without it a loaded foot's DOFs are predicted
+            # with the foot's own inertia (the ground's reaction arrives a step late in f), which
+            # cancels ~95% of the ankle's PD torque every step. blend <= 0.5 keeps stable PD stable
+            # when a contact lets go (predicted mass at most 2x the true one).
+            jac = self._contact_jacobian(self.contacts)
+            b = self._a_inv @ jac.T
+            s = jac @ b
+            qacc -= self.blend * (b @ (np.linalg.pinv(s, rcond=1e-9, hermitian=True) @ (jac @ qacc)))
         tau = np.clip(pd[6:] - self.dt * self._kd_flat * qacc[6:], -self._limit_flat, self._limit_flat)
         self._tau_prev = tau
         return tau.reshape(NUM_MOVABLE, 3)
 
-    def reset_pd_memory(self, f_other: np.ndarray | None = None) -> None:
+    def reset_pd_memory(self, f_other: np.ndarray | None = None, contacts: list[Any] | None = None) -> None:
         """Forget the previous step (the start of a candidate); ``f_other`` is the external-force
-        estimate for its first step (default 0)."""
+        estimate for its first step (default 0), ``contacts`` its active contact points."""
         self._qvel_prev = None
         self._tau_prev = np.zeros(3 * NUM_MOVABLE)
         self._f_other = np.zeros(57) if f_other is None else f_other.copy()
+        self.contacts = [] if contacts is None else list(contacts)
 
-    def probe_external(self, state_id: int, target: np.ndarray) -> np.ndarray:
+    def _contact_jacobian(self, contacts: list[tuple[int, tuple[float, float, float]]]) -> np.ndarray:
+        """(3 n, 57) translational Jacobians of the contact points (link, world point on the link),
+        at the frame's start configuration (MuJoCo model, same tree and frames)."""
+        import mujoco
+
+        m, d = self._mj_model, self._mj_data
+        out = np.zeros((3 * len(contacts), 57))
+        for i, (link, pos) in enumerate(contacts):
+            mujoco.mj_jac(m, d, out[3 * i : 3 * i + 3], None, np.asarray(pos, float), self._mj_body[link])
+        return out
+
+    def probe_external(self, state_id: int, target: np.ndarray) -> tuple[np.ndarray, list[Any]]:
         """The joint-space external force at saved state ``state_id``, from one probe step towards
         ``target`` (then the state is restored): the first-step estimate of stable PD. The frame
         probes with the start's own pose, so the estimate does not depend on the candidates."""
         if self.pd == "explicit":
-            return np.zeros(57)
+            return np.zeros(57), []
         self.restore(state_id)
         self.reset_pd_memory()
         self.step(target)
+        contacts = list(self.contacts)
         self.pd_torques(target)  # measures f from the probe step
         f = self._f_other.copy()
         self.restore(state_id)
-        return f
+        return f, contacts
 
     def mass_matrix(self, qpos: np.ndarray) -> np.ndarray:
         """(57, 57) joint-space mass matrix at MuJoCo configuration ``qpos`` (free joint first, then
@@ -461,7 +495,8 @@ class BulletWorld:
         Kp (target - r - dt w) - Kd w`` and the step's predicted acceleration ``qacc = (M + dt Kd)^-1
         (P + f)``, where ``f`` (gravity, contacts, Coriolis, in joint space) is estimated from the
         previous step's acceleration, ``f = M qacc_prev - tau_prev`` (0 at a candidate's first step).
-        ``M`` is taken at the frame's start state."""
+        ``M`` is taken at the frame's start state. The contact points active after the previous step
+        enter the prediction as half-weighted point constraints (see :meth:`pd_torques`)."""
         self.reset_pd_memory()
         if self.pd == "explicit" or qpos is None:
             return
@@ -479,7 +514,10 @@ class BulletWorld:
         )
         p.stepSimulation(physicsClientId=c)
         left = right = False
+        self.contacts = []
         for cp in p.getContactPoints(bodyA=self.body, physicsClientId=c):
+            if cp[9] > 0.0:
+                self.contacts.append((cp[3], cp[5]))
             if cp[9] > self.touch_threshold:
                 if cp[3] == self.ankles[0]:
                     left = True
@@ -501,7 +539,7 @@ class BulletWorld:
         contact = np.zeros((b, 2), dtype=bool)
         valid = np.ones(b, dtype=bool)
         saved: dict[int, int] = {}
-        f_start: dict[int, np.ndarray] = {}
+        f_start: dict[int, tuple[np.ndarray, list[Any]]] = {}
         try:
             for i in range(b):
                 k = int(index[i])
@@ -511,7 +549,7 @@ class BulletWorld:
                     hold = _quat_xyzw_to_rotvec(starts[k][13:JV].reshape(NUM_MOVABLE, 4)).reshape(-1)
                     f_start[k] = self.probe_external(saved[k], hold)
                 self.restore(saved[k])
-                self.reset_pd_memory(f_start[k])
+                self.reset_pd_memory(*f_start[k])
                 for _ in range(self.substeps):
                     left, right = self.step(targets[i])
                     contact[i, 0] |= left
@@ -620,6 +658,7 @@ class PyBulletSimulator:
             "force_limit": lim,
             "substeps": self.substeps,
             "pd": pd,
+            "contact_blend": 0.5,
             "touch_threshold": float(mj["touch_threshold"]),
             "max_root_speed": float(mj["max_root_speed"]),
             "max_joint_speed": float(mj["max_joint_speed"]),
