@@ -41,6 +41,7 @@ def main() -> None:
     ap.add_argument("--latent-prior-scale", type=float, default=None)
     ap.add_argument("--interaction-scale", type=float, default=None)
     ap.add_argument("--sigma", type=float, default=None, help="Geman-McClure sigma (m)")
+    ap.add_argument("--residual", type=float, default=None, help="stage-4 leg residual weight")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     body = load_body_model("free")
@@ -48,6 +49,8 @@ def main() -> None:
     for name in ("latent_prior_scale", "interaction_scale", "sigma"):
         if getattr(args, name) is not None:
             setattr(cfg, name, getattr(args, name))
+    if args.residual is not None:
+        cfg.stages[-1].residual = args.residual
     for variant in args.motion_prior:
         print(f"--- motion prior: {variant}")
         run_variant(args, body, cfg, variant)

@@ -53,7 +53,8 @@ def test_fit_beats_its_initialisation(body, walk_obs, prior):
     assert len(res.history) == 4 and res.motion.num_frames == 30
 
 
-def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(body):
+@pytest.fixture(scope="module")
+def stairs_walk(body):
     # The simulator's stairs (mocon.sim.terrain.Stairs, one source of truth): three 0.15 m steps with
     # 0.8 m treads climbing along +Y; the walk (along +X) on the top tread, 0.45 m above the floor.
     st = Stairs(height=0.15, depth=0.8, count=3, width=3.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
@@ -61,7 +62,12 @@ def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(bod
     m = clip("walk", 30)
     m = synthetic.place_on_ground(m, body, height, offset=(-m.trans[:, 0].mean(), 2.0 - m.trans[:, 1].mean()))
     assert np.allclose(height(m.trans[:, 0], m.trans[:, 1]), 0.45)
-    obs = synthetic.observe(m, body, noise_px=2.0, dropout=0.05)
+    return st, height, synthetic.observe(m, body, noise_px=2.0, dropout=0.05)
+
+
+@pytest.mark.parametrize("prior", ["default", "none"])  # latent motion prior / pose-space prior
+def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(body, stairs_walk, prior):
+    st, height, obs = stairs_walk
     cfg = FitConfig.default(sdf_resolution=64)
     scores = {}
     for inter in (False, True):
@@ -73,17 +79,19 @@ def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(bod
             config=cfg,
             progress=False,
             interaction=inter,
-            motion_prior="none",
+            motion_prior=prior,
         )
         out = synthetic.pose(r.motion, body)
         sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
         j = out.joints.numpy()
         scores[inter] = (foot_height_error(j, obs.joints), ground_penetration(sole, height))
-    # Pose-space prior (motion_prior="none"), lower-foot contact: measured e_fz 25.4 -> 16.0 mm,
-    # penetration 14.7 -> 0.3 mm. With the latent motion prior the fit has ~0 penetration without the
-    # term and the term does not lower e_fz there (18.7 -> 25.2 mm): see config/fit.yaml.
-    assert scores[True][1] < 0.3 * scores[False][1]
-    assert scores[True][0] < scores[False][0] - 4.0
+    print(prior, scores)
+    # Measured (e_fz / penetration mm, off -> on). Pose-space prior: 25.4 / 14.7 -> 16.0 / 0.3. Latent
+    # motion prior with the stage-4 leg pose residual (config/fit.yaml): 23.6 / 2.1 -> 21.5 / 1.0 (seed 1:
+    # 21.7 / 2.1 -> 19.5 / 0.7); without the residual the term dragged the swing foot down through the
+    # decoder (18.7 / 0.1 -> 25.2 / 2.4).
+    assert scores[True][1] < (0.3 if prior == "none" else 0.7) * scores[False][1]
+    assert scores[True][0] < scores[False][0] - (4.0 if prior == "none" else 1.0)
 
 
 def test_bad_keypoints_raise(body, walk_obs):

@@ -4,11 +4,13 @@
 # variables (per-frame body pose, global rotation and translation; one shape for the sequence).
 # The paper's "latent prior" weight (pose_prior below) multiplies ||z_t||^2 of the motion VAE's latent
 # when prior.motion_prior is set, else ||theta_t||^2 of the body-joint axis-angles: see prior.
+# residual (stage 4 only; latent prior only): weight of ||delta||^2 of a per-frame rotation residual of
+# the leg joints (prior.residual_joints) composed onto the decoded pose; see prior.residual_joints.
 stages:
   - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30}
   - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30}
   - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30}
-  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0}
 
 optimizer:
   history_size: 20        # L-BFGS memory
@@ -45,6 +47,17 @@ prior:
   # the motion prior; with interaction_scale 0.1 (shipped) 80.5 / 65.1 against 87.5 / 69.3 without it.
   # (No scene term at all: 82.2 / 64.5 with, 79.9 / 64.5 without the motion prior.)
   latent_prior_scale: 0.1
+  # SMPL joints given a per-frame rotation residual on top of the decoded pose in stages with a
+  # `residual` weight (stage 4): hips, knees, ankles, feet. Why: the decoder couples both legs (and
+  # frames), so with z alone the interaction term lowered the stance foot by changing z, which dragged
+  # the swing foot down too (stairs test, latent prior, 30 frames: stance / swing contact-height error
+  # +17.9 / -6.1 mm without the term, -7.3 / -34.9 with it; e_fz 18.7 -> 25.2). With the residual
+  # (weight 100) the swing foot stays put (-> +1.6 mm) and the term lowers e_fz / penetration 23.6 / 2.1
+  # -> 21.5 / 1.0 (seed 1: 21.7 / 2.1 -> 19.5 / 0.7). Weights 10..1000 behave alike; 1e4 and up give the
+  # coupled behaviour back (seed 1: 16.9 -> 20.4 at 1e4). Flat ground (experiments/fit_synthetic.py
+  # --motion-prior default, MPJPE / PA-MPJPE / e_fz mm): 76.1 / 62.2 / 48.3 with it, 80.5 / 65.1 / 71.2
+  # with --residual 0.
+  residual_joints: [1, 2, 4, 5, 7, 8, 10, 11]
 
 interaction:
   # Geman-McClure rho(d) = d^2 / (d^2 + sigma^2) on the scene SDF at the sole points (metres).
@@ -61,8 +74,8 @@ interaction:
   # left free (Geman-McClure alone still pulled it down). Stairs test (tests/test_kinematic_fit.py: walk
   # on a 0.45 m tread, pose-space prior, e_fz / penetration mm): no term 25.4 / 14.7; both feet (scale 1)
   # 27.3 / 0.8; lower foot only 17.0 / 0.2 (scale 1), 16.0 / 0.3 (scale 0.1, shipped). With the latent
-  # motion prior the fit has no penetration without the term (18.7 / 0.1) and the term does not help
-  # there (25.2 / 2.4): measured on 3 noise seeds, not yet understood.
+  # motion prior and no leg residual the fit has no penetration without the term (18.7 / 0.1) and the
+  # term made it worse (25.2 / 2.4): fixed by the stage-4 leg residual (prior.residual_joints).
   lowest_foot_only: true
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)

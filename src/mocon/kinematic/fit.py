@@ -19,7 +19,12 @@ swing foot is free). With the latent motion prior (:mod:`mocon.kinematic.motion_
 the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
 pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
 ``latent_prior_scale``); ``z`` starts as the encoding of the initial poses. ``motion_prior: none``
-keeps the pose-space prior ``||theta_t||^2`` (weight times ``pose_prior_scale``). Each stage runs
+keeps the pose-space prior ``||theta_t||^2`` (weight times ``pose_prior_scale``). In a stage with a
+``residual`` weight (stage 4) the latent fit also frees a per-frame rotation residual ``delta_t`` of the
+leg joints (``residual_joints``), ``theta = dec(z) (+) delta`` (rotations composed), with
+``w_residual ||delta||^2`` and ``delta``'s second difference in the smoothness term: the decoder couples
+the legs (and frames), so without it the interaction term could lower the stance foot only through
+``z``, which dragged the swing foot down with it (stairs: e_fz up from 18.7 to 25.2 mm). Each stage runs
 L-BFGS (strong Wolfe line search) on all variables; the interaction term is on in stage 4 only.
 
 Initialisation (:func:`initialise`): the standing pose (arms lowered by ``arm_down``), upright
@@ -72,6 +77,7 @@ class Stage:
     smooth: float
     interaction: float
     iterations: int
+    residual: float = 0.0  # weight of ||delta||^2 of the per-frame pose residual (latent prior only)
 
 
 @dataclass
@@ -89,6 +95,7 @@ class FitConfig:
     shape_prior_scale: float = 1.0
     motion_prior: str = "default"
     latent_prior_scale: float = 1.0
+    residual_joints: Sequence[int] = (1, 2, 4, 5, 7, 8, 10, 11)
     sigma: float = 0.05
     interaction_scale: float = 1.0
     lowest_point_per_foot: bool = True
@@ -391,7 +398,15 @@ class _Problem:
             self.pose_var = z0.clone().requires_grad_(True)
         self.trans = torch.as_tensor(trans0, dtype=dt).clone().requires_grad_(True)
         self.shape = torch.as_tensor(shape0, dtype=dt).clone().requires_grad_(True)
+        # Per-frame rotation residual of the residual joints on top of the decoded pose (latent prior
+        # only; a variable in the stages with a residual weight, zero until the first of them).
+        self.res_idx = [j - 1 for j in cfg.residual_joints]  # body-joint index (SMPL joint - 1)
+        self.residual = torch.zeros(len(theta0), len(self.res_idx), 3, dtype=dt, requires_grad=True)
         self.sdf: SceneSDF | None = None
+
+    def params_for(self, stage: Stage) -> list[torch.Tensor]:
+        extra = [self.residual] if self.prior is not None and stage.residual > 0 else []
+        return [self.root, self.pose_var, self.trans, self.shape, *extra]
 
     @property
     def params(self) -> list[torch.Tensor]:
@@ -399,8 +414,14 @@ class _Problem:
 
     @property
     def theta(self) -> torch.Tensor:
-        """(T, 23, 3) body axis-angles."""
-        return self.pose_var if self.prior is None else self.prior.decode_poses(self.pose_var)
+        """(T, 23, 3) body axis-angles: the pose variable, or the decoding of z composed with the residual."""
+        if self.prior is None:
+            return self.pose_var
+        theta = self.prior.decode_poses(self.pose_var)
+        if not self.res_idx:
+            return theta
+        composed = roma.rotvec_composition([theta[:, self.res_idx], self.residual])
+        return theta.index_copy(1, torch.as_tensor(self.res_idx), composed)
 
     def forward(self, theta: torch.Tensor | None = None) -> BodyOutput:
         theta = self.theta if theta is None else theta
@@ -424,7 +445,11 @@ class _Problem:
                 + (d2(rm) ** 2).sum()
                 + ((cfg.trans_scale * d2(self.trans)) ** 2).sum()
             )
+            if self.prior is not None and stage.residual > 0:
+                smooth = smooth + (d2(self.residual) ** 2).sum()
         terms["smooth"] = smooth
+        if self.prior is not None and stage.residual > 0:
+            terms["residual"] = (self.residual**2).sum()
         if stage.interaction > 0 and self.sdf is not None:
             d = self.sdf.sample(foot_points(self.body, out, self.shape, cfg))  # (T, 4)
             if cfg.lowest_point_per_foot:  # each foot's contact: the lower of its heel and toe points
@@ -443,6 +468,7 @@ class _Problem:
             "shape_prior": stage.shape_prior * self.cfg.shape_prior_scale,
             "smooth": stage.smooth,
             "interaction": stage.interaction * self.cfg.interaction_scale,
+            "residual": stage.residual,
         }
         total = sum(weights[k] * v for k, v in terms.items())
         return total, terms  # type: ignore[return-value]
@@ -508,7 +534,7 @@ def fit(
             if not use_scene and stage.interaction > 0:
                 stage = Stage(**{**stage.__dict__, "interaction": 0.0})
             opt = torch.optim.LBFGS(
-                prob.params,
+                prob.params_for(stage),
                 lr=1.0,
                 max_iter=cfg.chunk,
                 history_size=cfg.history_size,
