@@ -217,15 +217,19 @@ def capture(
     if ground_truth is not None:
         gt_body, gt = _body_for(ground_truth.resample(reference30.fps), opts)
         gt_joints = joints_of(gt, gt_body)
-    ref_joints, phys_joints = joints_of(reference30, body), joints_of(physical, body)
-    n = min(len(ref_joints), len(phys_joints), len(gt_joints) if gt_joints is not None else 10**9)
-    gt_n = None if gt_joints is None else gt_joints[:n]
+    def row(joints: np.ndarray, fps: float) -> dict[str, float]:
+        """Metrics over the frames the motion has (a fallen trial stops early), against the truth."""
+        if gt_joints is None:
+            return metrics_row(joints, fps)
+        n = min(len(joints), len(gt_joints))
+        return metrics_row(joints[:n], fps, gt_joints[:n]) | {"frames": float(n)}
+
     rows = {
-        "kinematic reference": metrics_row(ref_joints[:n], reference30.fps, gt_n),
-        "physical (ours)": metrics_row(phys_joints[:n], physical.fps, gt_n),
+        "kinematic reference": row(joints_of(reference30, body), reference30.fps),
+        "physical (ours)": row(joints_of(physical, body), physical.fps),
     }
-    if gt_n is not None:
-        rows["ground truth"] = metrics_row(gt_n, reference30.fps, gt_n)
+    if gt_joints is not None:
+        rows["ground truth"] = row(gt_joints, reference30.fps)
     summary = {"success_rate": result.success_rate, "frames": physical.num_frames,
                "frames_reference": reference30.num_frames, "sampler": opts.sampler, "rows": rows}  # fmt: skip
     with atomic_path(files["metrics"]) as tmp:
