@@ -7,6 +7,8 @@ and the total vertical contact force. Variants (``--variant``) switch single PyB
 the cause can be isolated::
 
     python experiments/pybullet_vs_mujoco.py --seconds 3 --variant base nodamp novel
+    python experiments/pybullet_vs_mujoco.py --joints --seconds 1.6
+    python experiments/pybullet_vs_mujoco.py --mpjpe OUT_MUJOCO OUT_PYBULLET   # after `mocon track`
 """
 
 from __future__ import annotations
@@ -174,12 +176,49 @@ def compare_joints(char, seconds: float) -> None:
             )
 
 
+def score(dirs: list[str]) -> None:
+    """MPJPE (mm, root-relative, mocon.eval.metrics) of ``mocon track walk ... -o DIR`` outputs
+    against the tracker's own (grounded) reference, over the frames each best trial reached."""
+    import json
+
+    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.samplers import make_sampler
+    from mocon.control.tracker import Tracker
+    from mocon.eval import metrics
+    from mocon.formats.deepmimic import load_deepmimic
+
+    body = load_body_model("free")
+    dyn = MujocoDynamics.create(body, nthread=1)
+    try:
+        tr = Tracker(dyn, make_sampler("uniform"))
+        for d in dirs:
+            summ = json.loads(Path(d, "summary.json").read_text())
+            tr._setup(load_deepmimic(summ["reference"], fps=30.0, body=body), None)
+            trials = Path(d, "checkpoint").glob("trial_*.npz")
+            best = max(trials, key=lambda f: int(np.load(f)["frames_done"]))
+            z = np.load(best)
+            f = int(z["frames_done"])
+            sim_j = dyn.features(z["states"][:f]).joints
+            mp = metrics.mpjpe(sim_j, tr.ref_feat.joints[:f])
+            print(
+                f"{d}: success {sum(summ['success'])}/{len(summ['success'])} frames {summ['frames_done']}"
+                f"/{summ['frames']} restarts {summ['restarts']} mpjpe {mp:.1f} mm "
+                f"({summ['seconds_this_run']:.0f} s)"
+            )
+    finally:
+        dyn.close()
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3.0)
     ap.add_argument("--variant", nargs="*", default=["base"])
     ap.add_argument("--joints", action="store_true", help="per-joint error / torque comparison")
+    ap.add_argument("--mpjpe", nargs="*", default=None, help="score `mocon track -o DIR` outputs")
     a = ap.parse_args()
+    if a.mpjpe:
+        score(a.mpjpe)
+        return
     char = build_character(load_body_model("free"))
     if a.joints:
         compare_joints(char, a.seconds)

@@ -253,7 +253,7 @@ class BulletWorld:
         if self.pd not in ("stable", "explicit"):
             raise MoconError(f"PyBullet PD must be 'stable' or 'explicit', got {self.pd!r}")
         self.dt = float(spec["dt"])
-        self.blend = float(spec.get("contact_blend", 0.5))
+        self.blend = float(spec.get("contact_blend", 0.25))
         # calculateMassMatrix orders the DOFs by link index; _link_rank maps that order to ours.
         self._by_link = sorted(self.joints)
         self._link_rank = np.array([self._by_link.index(j) for j in self.joints])
@@ -273,6 +273,8 @@ class BulletWorld:
             for j in range(p.getNumJoints(self.body, physicsClientId=c)):
                 names[j] = p.getJointInfo(self.body, j, physicsClientId=c)[12].decode()
             self._mj_body = {j: self._mj_model.body(n).id for j, n in names.items()}
+            self._qadr = np.array([int(self._mj_model.joint(jt.name).qposadr[0]) for jt in MOVABLE_JOINTS])
+            self._qpos = self._mj_model.qpos0.copy()
         self.touch_threshold = float(spec["touch_threshold"])
         self.max_root_speed = float(spec["max_root_speed"])
         self.max_joint_speed = float(spec["max_joint_speed"])
@@ -416,6 +418,12 @@ class BulletWorld:
         if self.pd == "explicit":
             return np.clip(self.kp * e - self.kd * w, -self.limit, self.limit)
         # stable PD: predicted position error, damping on the predicted end-of-step velocity
+        # M (and the contact Jacobians) at the current configuration: taken once per frame, M went
+        # stale within the frame on fast light links and the f estimate fed the error back.
+        orn = self.p.getBasePositionAndOrientation(self.body, physicsClientId=self.cid)[1]
+        self._qpos[3:7] = (orn[3], orn[0], orn[1], orn[2])
+        self._qpos[self._qadr[:, None] + np.arange(4)] = q[:, [3, 0, 1, 2]]
+        self._set_mass(self._qpos)
         if self._qvel_prev is not None:
             self._f_other = self._mass @ ((qvel - self._qvel_prev) / self.dt)
             self._f_other[6:] -= self._tau_prev
@@ -500,6 +508,9 @@ class BulletWorld:
         self.reset_pd_memory()
         if self.pd == "explicit" or qpos is None:
             return
+        self._set_mass(qpos)
+
+    def _set_mass(self, qpos: np.ndarray) -> None:
         self._mass = self.mass_matrix(qpos)
         a = self._mass.copy()
         a[6:, 6:] += self.dt * np.diag(self._kd_flat)
@@ -658,7 +669,7 @@ class PyBulletSimulator:
             "force_limit": lim,
             "substeps": self.substeps,
             "pd": pd,
-            "contact_blend": 0.5,
+            "contact_blend": 0.25,
             "touch_threshold": float(mj["touch_threshold"]),
             "max_root_speed": float(mj["max_root_speed"]),
             "max_joint_speed": float(mj["max_joint_speed"]),
