@@ -20,7 +20,8 @@ each spherical joint is recomputed from the simulated state, ``tau = clip(Kp (ta
 F)`` per axis with ``r`` the joint's axis-angle and ``w`` its angular velocity (both in the child link
 frame, as in MuJoCo's ball-joint actuators), and applied in ``TORQUE_CONTROL``. PyBullet's two internal
 substeps hold that torque. The default is stable PD (damping on the predicted end-of-step velocity);
-its prediction holds the contact points of the previous step half-rigid, else a loaded foot is
+its mass matrix is recomputed every step (once per frame let fast light links explode) and it holds
+the contact points of the previous step as quarter-weighted constraints, else a loaded foot is
 predicted with its own tiny inertia and the ankles get ~20% of their torque (the body buckles).
 Pitfalls handled here: the default spherical joint motors (a velocity
 motor that fights any torque) are disabled first with zero force; applied torques are consumed by
@@ -62,6 +63,7 @@ from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 NUM_MOVABLE = len(MOVABLE_JOINTS)
 RAW_DIM = 13 + 7 * NUM_MOVABLE  # com pos 3, base quat xyzw 4, com vel 3, base ang vel 3, joints 17 x (4 + 3)
 JV = 13 + 4 * NUM_MOVABLE  # where the joint velocities start in a raw state
+BULLET_JOINT_SPEED_CAP = 100.0  # rad/s, PyBullet's default maxJointVelocity
 ANKLES = ("left_ankle", "right_ankle")  # links carrying the feet, in FrameBatch.foot_contact order
 
 
@@ -277,7 +279,9 @@ class BulletWorld:
             self._qpos = self._mj_model.qpos0.copy()
         self.touch_threshold = float(spec["touch_threshold"])
         self.max_root_speed = float(spec["max_root_speed"])
-        self.max_joint_speed = float(spec["max_joint_speed"])
+        # PyBullet clamps joint speeds at its cap (100 rad/s) instead of blowing up: a joint at the
+        # cap is an exploded candidate (MuJoCo's would exceed max_joint_speed), so it is invalid.
+        self.max_joint_speed = min(float(spec["max_joint_speed"]), 0.99 * BULLET_JOINT_SPEED_CAP)
         self.disable_motors()
         self.clean = p.saveState(physicsClientId=c)
 
@@ -437,8 +441,9 @@ class BulletWorld:
             # qacc_c = A^-1 x - A^-1 J^T (J A^-1 J^T)^+ J A^-1 x. The prediction is the blend
             # qacc_free + blend (qacc_c - qacc_free): without it a loaded foot's DOFs are predicted
             # with the foot's own inertia (the ground's reaction arrives a step late in f), which
-            # cancels ~95% of the ankle's PD torque every step. blend <= 0.5 keeps stable PD stable
-            # when a contact lets go (predicted mass at most 2x the true one).
+            # cancels ~95% of the ankle's PD torque every step. A small blend keeps stable PD stable
+            # when a contact lets go (predicted mass < 2x the true one); 0.5 still exploded a few
+            # walk candidates, 0.25 stands and tracks (experiments/pybullet_vs_mujoco.py).
             jac = self._contact_jacobian(self.contacts)
             b = self._a_inv @ jac.T
             s = jac @ b
@@ -503,8 +508,8 @@ class BulletWorld:
         Kp (target - r - dt w) - Kd w`` and the step's predicted acceleration ``qacc = (M + dt Kd)^-1
         (P + f)``, where ``f`` (gravity, contacts, Coriolis, in joint space) is estimated from the
         previous step's acceleration, ``f = M qacc_prev - tau_prev`` (0 at a candidate's first step).
-        ``M`` is taken at the frame's start state. The contact points active after the previous step
-        enter the prediction as half-weighted point constraints (see :meth:`pd_torques`)."""
+        ``M`` is recomputed at every step's configuration (:meth:`pd_torques`). The contact points
+        active after the previous step enter the prediction as partly weighted point constraints."""
         self.reset_pd_memory()
         if self.pd == "explicit" or qpos is None:
             return
