@@ -63,7 +63,6 @@ from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 NUM_MOVABLE = len(MOVABLE_JOINTS)
 RAW_DIM = 13 + 7 * NUM_MOVABLE  # com pos 3, base quat xyzw 4, com vel 3, base ang vel 3, joints 17 x (4 + 3)
 JV = 13 + 4 * NUM_MOVABLE  # where the joint velocities start in a raw state
-BULLET_JOINT_SPEED_CAP = 100.0  # rad/s, PyBullet's default maxJointVelocity
 ANKLES = ("left_ankle", "right_ankle")  # links carrying the feet, in FrameBatch.foot_contact order
 
 
@@ -279,9 +278,7 @@ class BulletWorld:
             self._qpos = self._mj_model.qpos0.copy()
         self.touch_threshold = float(spec["touch_threshold"])
         self.max_root_speed = float(spec["max_root_speed"])
-        # PyBullet clamps joint speeds at its cap (100 rad/s) instead of blowing up: a joint at the
-        # cap is an exploded candidate (MuJoCo's would exceed max_joint_speed), so it is invalid.
-        self.max_joint_speed = min(float(spec["max_joint_speed"]), 0.99 * BULLET_JOINT_SPEED_CAP)
+        self.max_joint_speed = float(spec["max_joint_speed"])
         self.disable_motors()
         self.clean = p.saveState(physicsClientId=c)
 
