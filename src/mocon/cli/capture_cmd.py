@@ -57,10 +57,14 @@ def capture(
 def demo(
     out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")] = DEMO_OUT,
     clip: Annotated[str, typer.Option(help="DeepMimic clip observed by the virtual camera.")] = "walk",
-    sampler: Sampler = "prior", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
+    sampler: Sampler = "cmaes", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, no_render: NoRender = False, quiet: Quiet = False,
 ) -> None:  # fmt: skip
-    """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end."""
+    """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end.
+
+    The demo tracks with CMA-ES (SamCon) by default: on this clip the shipped neural prior still falls
+    (frame 12 of 39) where CMA-ES tracks the whole walk; ``--sampler prior`` runs the paper's method.
+    """
     from mocon.pipeline.demo import demo as run
 
     opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
