@@ -255,6 +255,7 @@ class BulletWorld:
             raise MoconError(f"PyBullet PD must be 'stable' or 'explicit', got {self.pd!r}")
         self.dt = float(spec["dt"])
         self.blend = float(spec.get("contact_blend", 0.25))
+        self.contact_min_force = float(spec.get("contact_min_force", 0.0))
         # calculateMassMatrix orders the DOFs by link index; _link_rank maps that order to ours.
         self._by_link = sorted(self.joints)
         self._link_rank = np.array([self._by_link.index(j) for j in self.joints])
@@ -527,15 +528,20 @@ class BulletWorld:
         )
         p.stepSimulation(physicsClientId=c)
         left = right = False
-        self.contacts = []
+        points: dict[int, list[Any]] = {}
+        load: dict[int, float] = {}
         for cp in p.getContactPoints(bodyA=self.body, physicsClientId=c):
             if cp[9] > 0.0:
-                self.contacts.append((cp[3], cp[5]))
+                points.setdefault(cp[3], []).append((cp[3], cp[5]))
+                load[cp[3]] = load.get(cp[3], 0.0) + cp[9]
             if cp[9] > self.touch_threshold:
                 if cp[3] == self.ankles[0]:
                     left = True
                 elif cp[3] == self.ankles[1]:
                     right = True
+        self.contacts = [
+            pt for link, pts in points.items() if load[link] > self.contact_min_force for pt in pts
+        ]
         return left, right
 
     def run(
