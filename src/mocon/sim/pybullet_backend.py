@@ -21,8 +21,10 @@ F)`` per axis with ``r`` the joint's axis-angle and ``w`` its angular velocity (
 frame, as in MuJoCo's ball-joint actuators), and applied in ``TORQUE_CONTROL``. PyBullet's two internal
 substeps hold that torque. The default is stable PD (damping on the predicted end-of-step velocity);
 its mass matrix is recomputed every step (once per frame let fast light links explode) and it holds
-the contact points of the previous step as quarter-weighted constraints, else a loaded foot is
-predicted with its own tiny inertia and the ankles get ~20% of their torque (the body buckles).
+the previous step's contact points of every link carrying a real load as half-weighted constraints,
+else a loaded foot is predicted with its own tiny inertia and the ankles get ~20% of their torque
+(the body buckles). Note: with 2 substeps ``getContactPoints`` reports about half the normal force
+(the standing body shows ~250 N of its 525 N weight; 1 substep shows 536 N).
 Pitfalls handled here: the default spherical joint motors (a velocity
 motor that fights any torque) are disabled first with zero force; applied torques are consumed by
 every ``stepSimulation`` so they are set before each step; ``restoreState`` restores positions,
@@ -254,8 +256,8 @@ class BulletWorld:
         if self.pd not in ("stable", "explicit"):
             raise MoconError(f"PyBullet PD must be 'stable' or 'explicit', got {self.pd!r}")
         self.dt = float(spec["dt"])
-        self.blend = float(spec.get("contact_blend", 0.25))
-        self.contact_min_force = float(spec.get("contact_min_force", 0.0))
+        self.blend = float(spec.get("contact_blend", 0.5))
+        self.contact_min_force = float(spec.get("contact_min_force", 30.0))
         # calculateMassMatrix orders the DOFs by link index; _link_rank maps that order to ours.
         self._by_link = sorted(self.joints)
         self._link_rank = np.array([self._by_link.index(j) for j in self.joints])
@@ -439,9 +441,9 @@ class BulletWorld:
             # qacc_c = A^-1 x - A^-1 J^T (J A^-1 J^T)^+ J A^-1 x. The prediction is the blend
             # qacc_free + blend (qacc_c - qacc_free): without it a loaded foot's DOFs are predicted
             # with the foot's own inertia (the ground's reaction arrives a step late in f), which
-            # cancels ~95% of the ankle's PD torque every step. A small blend keeps stable PD stable
-            # when a contact lets go (predicted mass < 2x the true one); 0.5 still exploded a few
-            # walk candidates, 0.25 stands and tracks (experiments/pybullet_vs_mujoco.py).
+            # cancels ~95% of the ankle's PD torque every step. blend <= 0.5 keeps stable PD stable
+            # when a contact lets go (predicted mass < 2x the true one), and only links loaded with
+            # more than contact_min_force (as reported) count, so brushing contacts do not toggle.
             jac = self._contact_jacobian(self.contacts)
             b = self._a_inv @ jac.T
             s = jac @ b
@@ -506,8 +508,8 @@ class BulletWorld:
         Kp (target - r - dt w) - Kd w`` and the step's predicted acceleration ``qacc = (M + dt Kd)^-1
         (P + f)``, where ``f`` (gravity, contacts, Coriolis, in joint space) is estimated from the
         previous step's acceleration, ``f = M qacc_prev - tau_prev`` (0 at a candidate's first step).
-        ``M`` is recomputed at every step's configuration (:meth:`pd_torques`). The contact points
-        active after the previous step enter the prediction as partly weighted point constraints."""
+        ``M`` is recomputed at every step's configuration (:meth:`pd_torques`). The contact points of
+        loaded links after the previous step enter the prediction as half-weighted constraints."""
         self.reset_pd_memory()
         if self.pd == "explicit" or qpos is None:
             return
@@ -677,7 +679,8 @@ class PyBulletSimulator:
             "force_limit": lim,
             "substeps": self.substeps,
             "pd": pd,
-            "contact_blend": 0.25,
+            "contact_blend": 0.5,
+            "contact_min_force": 30.0,
             "touch_threshold": float(mj["touch_threshold"]),
             "max_root_speed": float(mj["max_root_speed"]),
             "max_joint_speed": float(mj["max_joint_speed"]),
