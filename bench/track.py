@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from mocon.body import load_body_model
-from mocon.control.dynamics import MujocoDynamics
+from mocon.control.dynamics import SimDynamics
 from mocon.control.samplers import make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.formats.deepmimic import load_deepmimic
@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--k", type=int, default=20)
     ap.add_argument("--cmaes", action="store_true", help="also time the CMA-ES sampler")
     a = ap.parse_args()
-    dyn = MujocoDynamics.create(load_body_model("free"), nthread=a.threads)
+    dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
     ref = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints).slice(0, a.frames + 1)
     states = dyn.reference_states(ref)
 

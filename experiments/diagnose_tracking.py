@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 
 from mocon.body import load_body_model
-from mocon.control.dynamics import MujocoDynamics
+from mocon.control.dynamics import SimDynamics
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.sim.state import Q_DIM, motion_states
 
@@ -49,7 +49,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=0)
     a = ap.parse_args()
     body = load_body_model("free")
-    dyn = MujocoDynamics.create(body, nthread=2)
+    dyn = SimDynamics.create(body, nthread=2)
     sim = dyn.sim
     ref = load_deepmimic(a.clip, fps=30, rest=dyn.character.rest_joints)
     if a.frames:

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from mocon.body import load_body_model
-from mocon.control.dynamics import MujocoDynamics
+from mocon.control.dynamics import SimDynamics
 from mocon.formats.deepmimic import DM_LINKS, clip_forward_kinematics, load_deepmimic, read_clip
 
 CONTACT, LIFTED = 0.03, 0.05  # m: a foot is down below CONTACT, up above LIFTED
@@ -42,7 +42,7 @@ def signed_distance(p: np.ndarray, poly: np.ndarray) -> float:
     return min(dists) if inside else -min(dists)
 
 
-def foot_corners(dyn: MujocoDynamics, states: np.ndarray, off: float) -> np.ndarray:
+def foot_corners(dyn: SimDynamics, states: np.ndarray, off: float) -> np.ndarray:
     """(T, 2, 8, 3) world corners of the left / right ankle boxes, grounded by ``off``."""
     m = dyn.sim.model
     d = mujoco.MjData(m)
@@ -75,7 +75,7 @@ def source_single_support(clip: str, fps: float = 30.0) -> np.ndarray:
     return planted & ~planted[:, ::-1]
 
 
-def measure(dyn: MujocoDynamics, ref, single: np.ndarray | None = None) -> dict[str, float]:
+def measure(dyn: SimDynamics, ref, single: np.ndarray | None = None) -> dict[str, float]:
     rs = dyn.reference_states(ref)
     off = dyn.ground_offset(rs) or 0.0
     com = dyn.features(rs).com.copy()
@@ -110,7 +110,7 @@ def main() -> None:
     ap.add_argument("--clips", nargs="+", default=["walk", "run", "kick"])
     a = ap.parse_args()
     body = load_body_model("free")
-    dyn = MujocoDynamics.create(body, nthread=1)
+    dyn = SimDynamics.create(body, nthread=1)
     for clip in a.clips:
         refs = {
             "dmrest": load_deepmimic(clip, fps=30),

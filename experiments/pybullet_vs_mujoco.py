@@ -181,14 +181,14 @@ def score(dirs: list[str]) -> None:
     against the tracker's own (grounded) reference, over the frames each best trial reached."""
     import json
 
-    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.dynamics import SimDynamics
     from mocon.control.samplers import make_sampler
     from mocon.control.tracker import Tracker
     from mocon.eval import metrics
     from mocon.formats.deepmimic import load_deepmimic
 
     body = load_body_model("free")
-    dyn = MujocoDynamics.create(body, nthread=1)
+    dyn = SimDynamics.create(body, nthread=1)
     try:
         tr = Tracker(dyn, make_sampler("uniform"))
         for d in dirs:

@@ -14,7 +14,7 @@ import argparse
 import time
 
 from mocon.body import load_body_model
-from mocon.control.dynamics import MujocoDynamics
+from mocon.control.dynamics import SimDynamics
 from mocon.control.samplers import make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.eval import metrics
@@ -35,7 +35,7 @@ def main() -> None:
     ap.add_argument("--generations", type=int, default=0, help="CMA-ES generations (0: control.yaml)")
     a = ap.parse_args()
     body = load_body_model("free")
-    dyn = MujocoDynamics.create(body, nthread=a.threads)
+    dyn = SimDynamics.create(body, nthread=a.threads)
     pairs = []
     for clip in a.clips:
         ref = (

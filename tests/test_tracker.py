@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from mocon.body import load_body_model
-from mocon.control.dynamics import MujocoDynamics
+from mocon.control.dynamics import SimDynamics
 from mocon.control.samplers import make_sampler
 from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, TrialState, prepare_reference
 from mocon.errors import MoconError
@@ -14,7 +14,7 @@ from mocon.sim.state import state_to_pose
 
 @pytest.fixture(scope="module")
 def dyn():
-    d = MujocoDynamics.create(load_body_model("free"), nthread=2)
+    d = SimDynamics.create(load_body_model("free"), nthread=2)
     yield d
     d.close()
 
@@ -80,7 +80,7 @@ def test_bad_inputs_give_mocon_errors(dyn, tmp_path):
 
 def test_reprojection_term_with_keypoints_and_resume(tmp_path):
     body = load_body_model("free")
-    dyn = MujocoDynamics.create(body, nthread=2, keypoints=True)
+    dyn = SimDynamics.create(body, nthread=2, keypoints=True)
     try:
         ref = _standing(dyn, 6)
         cam = Camera.look_at((0.0, -4.0, 1.0), (0.0, 0.0, 0.9), 640, 480)

@@ -63,7 +63,7 @@ def track(
 ) -> None:
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
     from mocon.body import load_body_model
-    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.dynamics import SimDynamics
     from mocon.control.samplers import make_sampler
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.kinematic.camera import Camera
@@ -99,7 +99,7 @@ def track(
         "seed": seed,
         "sim": sim,
     }
-    dyn = MujocoDynamics.create(body, shape, nthread=threads, keypoints=kp is not None, sim=sim)
+    dyn = SimDynamics.create(body, shape, nthread=threads, keypoints=kp is not None, sim=sim)
     try:
         t0 = time.time()
         tracker = Tracker(dyn, smp, settings, camera=cam)

@@ -39,7 +39,7 @@ def central_velocities(states: np.ndarray) -> np.ndarray:
     return out
 
 
-class MujocoDynamics:
+class SimDynamics:
     """:class:`mocon.control.tracker.Dynamics` on a simulator backend (MuJoCo by default)."""
 
     def __init__(self, simulator: SimBackend, body: Any = None, keypoints: bool = False) -> None:
@@ -55,7 +55,7 @@ class MujocoDynamics:
     def create(
         cls, body: Any, shape: Any = None, terrain: Any = None, nthread: int = 2, keypoints: bool = False,
         sim: str = "mujoco",
-    ) -> MujocoDynamics:  # fmt: skip
+    ) -> SimDynamics:  # fmt: skip
         """Dynamics of the character for ``body``/``shape`` in the simulator ``sim`` (``mujoco`` or
         ``pybullet``: :func:`mocon.sim.backend.make_simulator`; ``nthread`` threads or processes)."""
         from mocon.character import build_character

@@ -203,7 +203,7 @@ def _sampler(method: Method, opts: EvalOptions):
 
 
 def _track(case: EvalCase, method: Method, reference: Motion, directory: Path, size: Size, opts: EvalOptions):
-    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.dynamics import SimDynamics
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings
     from mocon.pipeline.tracking import run_tracking
 
@@ -217,7 +217,7 @@ def _track(case: EvalCase, method: Method, reference: Motion, directory: Path, s
         settings.weights = {**settings.weights, "reproj": 0.0}
     meta = {"case": seq.name, "method": method.id, "n": size.num_samples, "k": size.num_saved,
             "trials": size.trials, "seed": opts.seed}  # fmt: skip
-    dyn = MujocoDynamics.create(
+    dyn = SimDynamics.create(
         body, reference.shape, terrain=case.terrain, nthread=opts.threads, keypoints=True
     )
     try:

@@ -175,7 +175,7 @@ def capture(
     ground_truth: Motion | None = None,
 ) -> CaptureResult:
     """Run the whole capture of ``source`` into ``out_dir`` (resumable; see the module docstring)."""
-    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.dynamics import SimDynamics
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.formats.bvh import write_bvh
     from mocon.pipeline.tracking import run_tracking
@@ -196,7 +196,7 @@ def capture(
     meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
             "k": settings.num_saved, "trials": opts.trials, "seed": opts.seed,
             "prior": None if opts.prior is None else str(opts.prior), "sim": opts.sim}  # fmt: skip
-    dyn = MujocoDynamics.create(body, reference.shape, nthread=opts.threads, keypoints=kp is not None,
+    dyn = SimDynamics.create(body, reference.shape, nthread=opts.threads, keypoints=kp is not None,
                                 sim=opts.sim)  # fmt: skip
     try:
         tracker = Tracker(dyn, _sampler(opts), settings, camera=camera)

@@ -4,7 +4,7 @@ details" and "CMA-ES").
 A pair is (character state ``s_{t-1}``, reference pose ``q~_t``) taken from a mocap clip resampled to the
 sampling rate (30 Hz): the state of frame ``t-1`` comes from the clip by interpolation (slerp of the
 rows, :meth:`mocon.motion.Motion.resample`; velocities by central finite differences, as the tracker's
-reference, :class:`mocon.control.dynamics.MujocoDynamics`) plus Gaussian noise (``prior.yaml``
+reference, :class:`mocon.control.dynamics.SimDynamics`) plus Gaussian noise (``prior.yaml``
 ``dataset.noise``) "to simulate the discrepancy of real simulation"; the reference is the clip's frame
 ``t``. For each pair a ``(mu_w, lambda)``-CMA-ES (:class:`mocon.control.samplers.CMAESSampler`, popsize 6,
 30 generations) searches the 51-D correction ``dq`` minimising ``L_sam`` (:mod:`mocon.control.losses`,
@@ -55,9 +55,9 @@ def prior_config() -> dict[str, Any]:
 def make_dynamics(nthread: int = 1):
     """The tracker's MuJoCo dynamics for the default character (FreeBody, zero shape)."""
     from mocon.body import load_body_model
-    from mocon.control.dynamics import MujocoDynamics
+    from mocon.control.dynamics import SimDynamics
 
-    return MujocoDynamics.create(load_body_model("free"), nthread=nthread)
+    return SimDynamics.create(load_body_model("free"), nthread=nthread)
 
 
 def score_corrections(
