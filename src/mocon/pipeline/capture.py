@@ -222,7 +222,7 @@ def capture(
         if gt_joints is None:
             return metrics_row(joints, fps)
         n = min(len(joints), len(gt_joints))
-        return metrics_row(joints[:n], fps, gt_joints[:n]) | {"frames": float(n)}
+        return metrics_row(joints[:n], fps, gt_joints[:n])
 
     rows = {
         "kinematic reference": row(joints_of(reference30, body), reference30.fps),
