@@ -205,7 +205,8 @@ def capture(
     finally:
         dyn.close()
     physical = result.motion
-    reference30 = tracker.ref
+    # the reference as tracked: at the sampling rate, set on the ground like the tracker set it
+    reference30 = replace(tracker.ref, trans=tracker.ref.trans + np.array([0.0, 0.0, tracker.ground_shift]))
     files = {"reference": out / "reference.npz", "physical": out / "physical.npz",
              "bvh": out / "physical.bvh", "metrics": out / "metrics.json"}  # fmt: skip
     physical.save(files["physical"])
