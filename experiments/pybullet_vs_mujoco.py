@@ -193,7 +193,7 @@ def score(dirs: list[str]) -> None:
         tr = Tracker(dyn, make_sampler("uniform"))
         for d in dirs:
             summ = json.loads(Path(d, "summary.json").read_text())
-            tr._setup(load_deepmimic(summ["reference"], fps=30.0, body=body), None)
+            tr.setup(load_deepmimic(summ["reference"], fps=30.0, body=body), None)
             trials = Path(d, "checkpoint").glob("trial_*.npz")
             best = max(trials, key=lambda f: int(np.load(f)["frames_done"]))
             z = np.load(best)

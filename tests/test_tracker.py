@@ -93,7 +93,7 @@ def test_reprojection_term_with_keypoints_and_resume(tmp_path):
         assert (full.best.diagnostics["L_reproj"][1:] > 0).all()
         # interrupted after 3 frames, resumed from the saved trial state: the same result
         saved = []
-        tr._setup(ref, kp)
+        tr.setup(ref, kp)
         tr.run_trial(
             3, checkpoint=lambda s: saved.append(None) or (len(s.beams) == 3 and s.save(tmp_path / "c.npz"))
         )
@@ -133,6 +133,6 @@ def test_reference_is_grounded_on_flat_ground(dyn):
     assert abs(dyn.ground_offset(s2)) < 1e-9
     assert abs(dyn.ground_offset(dyn.sim.standing_state()[None])) < 2e-3  # qpos0 stands on z = 0
     tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(ground_reference=True))
-    tr._setup(ref, None)
+    tr.setup(ref, None)
     assert tr.ground_shift == pytest.approx(-off)
     np.testing.assert_allclose(tr.ref_states[:, 2], s[:, 2] - off)

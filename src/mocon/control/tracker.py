@@ -245,7 +245,8 @@ class Tracker:
         self.camera = camera
 
     # ----------------------------------------------------------------------------------- reference
-    def _setup(self, motion: Motion, keypoints: Keypoints2D | None) -> None:
+    def setup(self, motion: Motion, keypoints: Keypoints2D | None) -> None:
+        """Prepare ``motion`` (and its keypoints) for :meth:`run_trial`: 30 Hz, states, grounding, targets."""
         if keypoints is not None and self.camera is None:
             raise MoconError("2D keypoints need a camera (--camera CAMERA.json)")
         self.ref, self.kp = prepare_reference(motion, self.settings.sampling_hz, keypoints)
@@ -428,7 +429,7 @@ class Tracker:
         progress: Callable[[int, int], None] | None = None,
     ) -> TrackResult:
         """Track ``motion`` in ``trials`` independent trials; the best successful one is the output."""
-        self._setup(motion, keypoints)
+        self.setup(motion, keypoints)
         results = [self.run_trial(seed + i, progress) for i in range(trials)]
         return self.finish(results)
 

@@ -74,7 +74,7 @@ def run_tracking(
         raise MoconError(f"trials must be >= 1, got {trials}")
     claim_directory(directory, meta)
     every = max(1, int(config.load("control")["checkpoint_every"]))
-    tracker._setup(motion, keypoints)
+    tracker.setup(motion, keypoints)
     total = tracker.num_frames
     results = []
     for i in range(trials):
