@@ -96,7 +96,8 @@ def acceleration_error(pred: np.ndarray, gt: np.ndarray) -> float:
     return float(np.linalg.norm(acc_p - acc_g, axis=-1).mean() * MM)
 
 
-def _flat(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def flat_ground(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The ground plane z = 0 as a height function ``(x, y) -> z``."""
     return np.zeros_like(x)
 
 
@@ -104,7 +105,7 @@ def foot_skating(
     joints: np.ndarray,
     fps: float,
     feet: Sequence[int] = FEET,
-    ground: GroundHeight = _flat,
+    ground: GroundHeight = flat_ground,
     contact_height: float | None = None,
     slide_speed: float | None = None,
 ) -> float:
@@ -123,7 +124,7 @@ def foot_skating(
     return float((contact & (speed > v)).sum() / n) if n else 0.0
 
 
-def ground_penetration(points: np.ndarray, ground: GroundHeight = _flat) -> float:
+def ground_penetration(points: np.ndarray, ground: GroundHeight = flat_ground) -> float:
     """Mean over frames of the depth (mm) of the lowest point below the ground (0 when above).
 
     ``points`` is (T, P, 3): joints, or the lowest points of the character's geometry.

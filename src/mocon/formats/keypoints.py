@@ -91,7 +91,7 @@ class KeypointTrack:
         return int(self.keypoints.shape[0])
 
 
-def _number_key(name: str) -> tuple:
+def number_key(name: str) -> tuple:
     """Sort key: the last number in a name (``frame_000012_keypoints.json`` -> 12), then the name."""
     nums = re.findall(r"\d+", Path(name).stem)
     return (int(nums[-1]) if nums else math.inf, name)
@@ -140,11 +140,11 @@ def read_alphapose(path: str | os.PathLike[str], fps: float | None = None, perso
     for i, det in enumerate(data):
         if not isinstance(det, dict) or "image_id" not in det or "keypoints" not in det:
             raise MoconError(f"{p}: detection {i}: fields 'image_id' and 'keypoints' are required")
-    images = sorted({str(d["image_id"]) for d in data}, key=_number_key)
+    images = sorted({str(d["image_id"]) for d in data}, key=number_key)
     numbered = all(re.findall(r"\d+", Path(n).stem) for n in images)
     if numbered:
-        first = _number_key(images[0])[0]
-        frame_of = {n: _number_key(n)[0] - first for n in images}
+        first = number_key(images[0])[0]
+        frame_of = {n: number_key(n)[0] - first for n in images}
         t = max(frame_of.values()) + 1
     else:
         frame_of = {n: i for i, n in enumerate(images)}
@@ -176,7 +176,7 @@ def _idx(v: Any) -> int:
 def read_openpose(path: str | os.PathLike[str], fps: float | None = None) -> KeypointTrack:
     """OpenPose per-frame JSON (a folder of ``*_keypoints.json`` or one file) as one track."""
     p = Path(path)
-    files = sorted(p.glob("*_keypoints.json"), key=lambda f: _number_key(f.name)) if p.is_dir() else [p]
+    files = sorted(p.glob("*_keypoints.json"), key=lambda f: number_key(f.name)) if p.is_dir() else [p]
     if not files:
         raise MoconError(f"{p}: no *_keypoints.json files in the folder")
     kps = np.zeros((len(files), NUM_KEYPOINTS, 3))
@@ -208,7 +208,7 @@ def read_coco(path: str | os.PathLike[str], fps: float | None = None) -> Keypoin
     for i, im in enumerate(images):
         if not isinstance(im, dict) or "id" not in im:
             raise MoconError(f"{p}: image {i}: field 'id' missing")
-    images = sorted(images, key=lambda im: _number_key(str(im.get("file_name", im["id"]))))
+    images = sorted(images, key=lambda im: number_key(str(im.get("file_name", im["id"]))))
     frame_of = {im["id"]: f for f, im in enumerate(images)}
     kps = np.zeros((len(images), NUM_KEYPOINTS, 3))
     best = np.full(len(images), -np.inf)

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,7 +28,7 @@ import numpy as np
 
 from mocon.body.skeleton import NUM_KEYPOINTS
 from mocon.errors import MoconError
-from mocon.formats.keypoints import DEFAULT_FPS, KeypointTrack, write_kp_json
+from mocon.formats.keypoints import DEFAULT_FPS, KeypointTrack, number_key, write_kp_json
 
 INSTALL_HINT = "install with pip install 'mocon[detect]'"
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
@@ -199,15 +198,9 @@ class _Detector:
         self._track, self._win, self._side = None, None, 0.0
 
 
-def _number_key(path: Path) -> tuple:
-    nums = re.findall(r"\d+", path.stem)
-    return (int(nums[-1]) if nums else math.inf, path.name)
-
-
 def _image_files(folder: Path) -> list[Path]:
-    files = sorted(
-        (f for f in folder.iterdir() if f.is_file() and f.suffix.lower() in IMAGE_SUFFIXES), key=_number_key
-    )
+    images = (f for f in folder.iterdir() if f.is_file() and f.suffix.lower() in IMAGE_SUFFIXES)
+    files = sorted(images, key=lambda f: number_key(f.name))
     if not files:
         raise MoconError(f"{folder}: no image files ({', '.join(IMAGE_SUFFIXES)}) in the folder")
     return files

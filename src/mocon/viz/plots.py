@@ -19,7 +19,7 @@ from __future__ import annotations
 import io
 import os
 import re
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -28,10 +28,10 @@ from matplotlib.figure import Figure
 from mocon import config
 from mocon.body.skeleton import FEET
 from mocon.errors import MoconError
+from mocon.eval.metrics import GroundHeight, flat_ground
 from mocon.fileio import atomic_path
 from mocon.motion import Motion
 
-GroundHeight = Callable[[np.ndarray, np.ndarray], np.ndarray]
 # One colour per series name, in the order the report uses; other names cycle through the rest.
 SERIES_COLOURS = {
     "reference": "#3f7fee",
@@ -47,10 +47,6 @@ def _colour(name: str, i: int) -> str:
         if key.startswith(k):
             return c
     return _CYCLE[i % len(_CYCLE)]
-
-
-def _flat(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.zeros_like(x)
 
 
 def _figure(height: float = 2.6) -> tuple[Figure, object]:
@@ -81,7 +77,9 @@ def _check_joints(name: str, joints: np.ndarray) -> np.ndarray:
     return j
 
 
-def foot_heights(joints: np.ndarray, feet: Sequence[int] = FEET, ground: GroundHeight = _flat) -> np.ndarray:
+def foot_heights(
+    joints: np.ndarray, feet: Sequence[int] = FEET, ground: GroundHeight = flat_ground
+) -> np.ndarray:
     """(T, 2) height of the foot joints above the ground."""
     foot = np.asarray(joints, dtype=np.float64)[:, list(feet)]
     return foot[..., 2] - ground(foot[..., 0], foot[..., 1])
@@ -100,7 +98,7 @@ def plot_foot_height(
     fps: float,
     *,
     feet: Sequence[int] = FEET,
-    ground: GroundHeight = _flat,
+    ground: GroundHeight = flat_ground,
     contact_height: float | None = None,
 ) -> Figure:
     """Foot height (cm) over time for each named (T, 24, 3) joint series."""
@@ -125,7 +123,7 @@ def plot_foot_height(
 def contacts_from_height(
     joints: np.ndarray,
     feet: Sequence[int] = FEET,
-    ground: GroundHeight = _flat,
+    ground: GroundHeight = flat_ground,
     contact_height: float | None = None,
 ) -> np.ndarray:
     """(T, 2) bool: foot joint lower than ``contact_height`` (default ``config/eval.yaml``)."""
@@ -184,7 +182,7 @@ def standard_plots(
     motions: Mapping[str, Motion],
     rest_joints: np.ndarray,
     *,
-    ground: GroundHeight = _flat,
+    ground: GroundHeight = flat_ground,
 ) -> dict[str, Figure]:
     """The three plots for named motions (all at one frame rate, posed on ``rest_joints``):
     ``{"Foot height": ..., "Foot contacts": ..., "Joint speed": ...}``."""

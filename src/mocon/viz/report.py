@@ -20,7 +20,7 @@ import base64
 import html
 import math
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -29,10 +29,10 @@ from typing import Any
 import numpy as np
 
 from mocon.errors import MoconError
+from mocon.eval.metrics import GroundHeight, flat_ground
 from mocon.fileio import atomic_path
 
 REPORT_NAME = "report.html"
-GroundHeight = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -69,16 +69,12 @@ def _norm_key(key: str) -> str:
     return _ALIASES.get(k.replace("_", ""), _ALIASES.get(k, k))
 
 
-def _flat(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return np.zeros_like(x)
-
-
 def metrics_row(
     joints: np.ndarray,
     fps: float,
     gt: np.ndarray | None = None,
     *,
-    ground: GroundHeight = _flat,
+    ground: GroundHeight = flat_ground,
     points: np.ndarray | None = None,
 ) -> dict[str, float]:
     """The table's metrics of (T, 24, 3) ``joints``: the accuracy ones against ``gt`` when given, foot
