@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from mocon.body.skeleton import FEET
 from mocon.eval import metrics
 
 
@@ -78,6 +79,21 @@ def test_foot_skating_counts_sliding_contact_frames():
     assert metrics.foot_skating(joints, fps) == pytest.approx(0.4)
     joints[:, 10, 2] = 0.5
     assert metrics.foot_skating(joints, fps) == 0.0
+
+
+def test_foot_contacts_measure_from_the_standing_height():
+    joints = np.zeros((4, 24, 3))
+    joints[:, list(FEET), 2] = [[0.05, 0.2], [0.06, 0.1], [0.2, 0.065], [0.3, 0.05]]
+    # each foot's lowest height (5 cm: the joint above the sole) is its standing height
+    np.testing.assert_array_equal(metrics.foot_contacts(joints), [[1, 0], [1, 0], [0, 1], [0, 1]])
+    np.testing.assert_allclose(metrics.foot_heights(joints), joints[:, list(FEET), 2])
+    # a known sole offset instead of the lowest height; a raised ground lowers every height
+    np.testing.assert_array_equal(metrics.foot_contacts(joints, sole_offset=0.0), np.zeros((4, 2)))
+    raised = metrics.foot_contacts(joints, ground=lambda x, y: np.full_like(x, 0.03), sole_offset=0.02)
+    np.testing.assert_array_equal(raised, [[1, 0], [1, 0], [0, 1], [0, 1]])
+    # a foot below the ground counts from the ground, not from its deepest point
+    joints[0, FEET[0], 2] = -0.05
+    assert metrics.foot_contacts(joints)[:, 0].tolist() == [True, False, False, False]
 
 
 def test_ground_penetration_mean_of_lowest_point_and_terrain():

@@ -21,11 +21,6 @@ def test_series_helpers():
     joints = np.zeros((4, 24, 3))
     joints[:, list(FEET), 2] = [[0.01, 0.2], [0.02, 0.1], [0.2, 0.03], [0.3, 0.01]]
     joints[:, :, 0] = np.arange(4)[:, None] * 0.1  # 0.1 m per frame
-    np.testing.assert_allclose(plots.foot_heights(joints), joints[:, list(FEET), 2])
-    np.testing.assert_array_equal(
-        plots.contacts_from_height(joints, contact_height=0.05), [[1, 0], [1, 0], [0, 1], [0, 1]]
-    )
-    assert plots.foot_heights(joints, ground=lambda x, y: np.full_like(x, 0.01))[0, 0] == pytest.approx(0)
     speeds = plots.joint_speeds(joints, fps=30.0)
     assert speeds.shape == (3,) and speeds[0] == pytest.approx(3.0, rel=0.05)  # feet also move in z
     assert plots.joint_speeds(joints[:1], 30.0).shape == (0,)

@@ -11,8 +11,9 @@ All positions are in metres, shaped (T, J, 3) in the Z-up world; errors are retu
 * e_fz: mean absolute error of the foot joints' height, ``|z_pred - z_gt|``.
 * Acceleration error: mean ``||a_pred - a_gt||`` of second differences ``a_t = x_{t+1} - 2x_t + x_{t-1}``
   (mm per frame^2).
-* Foot skating: share of foot-contact frames (a foot below ``foot_contact_height`` in two consecutive
-  frames) in which it moves horizontally faster than ``foot_slide_speed``.
+* Foot skating: share of foot-contact frame pairs (a foot within ``foot_contact_height`` of its standing
+  height in two consecutive frames, :func:`foot_contacts`) in which it moves horizontally faster than
+  ``foot_slide_speed``.
 * Ground penetration: mean over frames of how far the lowest given point is below the ground.
 * Success rate: share of trials that tracked the whole motion without a fall.
 """
@@ -101,6 +102,42 @@ def flat_ground(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.zeros_like(x)
 
 
+def foot_heights(
+    joints: np.ndarray, feet: Sequence[int] = FEET, ground: GroundHeight = flat_ground
+) -> np.ndarray:
+    """(T, F) height of the foot joints above the ground."""
+    foot = np.asarray(joints, dtype=np.float64)[:, list(feet)]
+    return foot[..., 2] - ground(foot[..., 0], foot[..., 1])
+
+
+def foot_contacts(
+    joints: np.ndarray,
+    feet: Sequence[int] = FEET,
+    ground: GroundHeight = flat_ground,
+    contact_height: float | None = None,
+    sole_offset: float | np.ndarray | None = None,
+) -> np.ndarray:
+    """(T, F) bool: foot ``f`` is on the ground at frame ``t`` when ``h_tf - o_f < contact_height``.
+
+    ``h_tf`` is the foot joint's height above the ground and ``o_f`` the height of that joint above the
+    sole when the foot stands on the ground: the SMPL foot joint (ball of the foot) sits several
+    centimetres above the sole (4-5.5 cm on the FreeBody character), so a threshold on the raw joint
+    height either never or always fires. ``sole_offset`` gives ``o_f`` (m, a scalar or one per foot);
+    None takes each foot's lowest height over the sequence, clipped to ``[0, foot_sole_offset_max]``
+    (a foot that goes below the ground counts from the ground; one that never comes lower than the
+    cap is never down), i.e. the sequence's own standing height of that foot.
+    """
+    cfg = config.load("eval")
+    h = cfg["foot_contact_height"] if contact_height is None else contact_height
+    height = foot_heights(joints, feet, ground)
+    if sole_offset is None:
+        lowest = height.min(axis=0) if height.size else np.zeros(height.shape[1])
+        offset = np.clip(lowest, 0.0, cfg["foot_sole_offset_max"])
+    else:
+        offset = np.broadcast_to(np.asarray(sole_offset, dtype=np.float64), height.shape[1:])
+    return (height - offset) < h
+
+
 def foot_skating(
     joints: np.ndarray,
     fps: float,
@@ -108,17 +145,15 @@ def foot_skating(
     ground: GroundHeight = flat_ground,
     contact_height: float | None = None,
     slide_speed: float | None = None,
+    sole_offset: float | np.ndarray | None = None,
 ) -> float:
-    """Share of foot-contact frame pairs in which the foot slides faster than ``slide_speed`` (m/s).
-
-    Returns 0.0 when no foot is ever in contact.
+    """Share of foot-contact frame pairs (:func:`foot_contacts` at both frames) in which the foot
+    moves horizontally faster than ``slide_speed`` (m/s). Returns 0.0 when no foot is ever in contact.
     """
-    cfg = config.load("eval")
-    h = cfg["foot_contact_height"] if contact_height is None else contact_height
-    v = cfg["foot_slide_speed"] if slide_speed is None else slide_speed
+    v = config.load("eval")["foot_slide_speed"] if slide_speed is None else slide_speed
     foot = np.asarray(joints, dtype=np.float64)[:, list(feet)]  # (T, F, 3)
-    height = foot[..., 2] - ground(foot[..., 0], foot[..., 1])
-    contact = (height[1:] < h) & (height[:-1] < h)
+    down = foot_contacts(joints, feet, ground, contact_height, sole_offset)
+    contact = down[1:] & down[:-1]
     speed = np.linalg.norm(np.diff(foot[..., :2], axis=0), axis=-1) * fps
     n = int(contact.sum())
     return float((contact & (speed > v)).sum() / n) if n else 0.0

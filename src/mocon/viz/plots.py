@@ -6,10 +6,11 @@ backend state, safe in threads and under pytest). :func:`figure_svg` turns a fig
 string to inline in HTML, :func:`save_png` writes a PNG (atomically).
 
 * Foot height: the height of the SMPL foot joints (:data:`mocon.body.skeleton.FEET`) above the ground,
-  left solid, right dashed, with the contact threshold ``foot_contact_height`` of ``config/eval.yaml``.
+  left solid, right dashed; the ground and, dotted, where a foot counts as down
+  (:func:`mocon.eval.metrics.foot_contacts`: within ``foot_contact_height`` of its standing height).
 * Foot contacts: one bar row per series and foot, filled where the foot is in contact: the motion's
-  own ``contacts`` when it has them (the simulator's touch sensors), else foot height below the
-  threshold.
+  own ``contacts`` when it has them (the simulator's touch sensors), else
+  :func:`mocon.eval.metrics.foot_contacts`.
 * Joint speed: per frame, the mean over the 24 joints of ``||x_{t+1} - x_t|| * fps`` (m/s), the
   quantity whose differences e_S measures; jitter shows as spikes.
 """
@@ -28,7 +29,7 @@ from matplotlib.figure import Figure
 from mocon import config
 from mocon.body.skeleton import FEET
 from mocon.errors import MoconError
-from mocon.eval.metrics import GroundHeight, flat_ground
+from mocon.eval.metrics import GroundHeight, flat_ground, foot_contacts, foot_heights
 from mocon.fileio import atomic_path
 from mocon.motion import Motion
 
@@ -77,14 +78,6 @@ def _check_joints(name: str, joints: np.ndarray) -> np.ndarray:
     return j
 
 
-def foot_heights(
-    joints: np.ndarray, feet: Sequence[int] = FEET, ground: GroundHeight = flat_ground
-) -> np.ndarray:
-    """(T, 2) height of the foot joints above the ground."""
-    foot = np.asarray(joints, dtype=np.float64)[:, list(feet)]
-    return foot[..., 2] - ground(foot[..., 0], foot[..., 1])
-
-
 def joint_speeds(joints: np.ndarray, fps: float) -> np.ndarray:
     """(T - 1,) mean joint speed (m/s) between consecutive frames."""
     j = np.asarray(joints, dtype=np.float64)
@@ -101,7 +94,8 @@ def plot_foot_height(
     ground: GroundHeight = flat_ground,
     contact_height: float | None = None,
 ) -> Figure:
-    """Foot height (cm) over time for each named (T, 24, 3) joint series."""
+    """Foot height (cm) over time for each named (T, 24, 3) joint series; dotted: each foot's contact
+    threshold (its standing height + ``contact_height``, default ``config/eval.yaml``)."""
     h = config.load("eval")["foot_contact_height"] if contact_height is None else contact_height
     fig, ax = _figure()
     for i, (name, joints) in enumerate(series.items()):
@@ -110,25 +104,16 @@ def plot_foot_height(
         c = _colour(name, i)
         ax.plot(t, z[:, 0], color=c, lw=1.4, label=f"{name}, left")
         ax.plot(t, z[:, 1], color=c, lw=1.4, ls="--", label=f"{name}, right")
+        if z.size:
+            for f, ls in ((0, ":"), (1, "-.")):
+                ax.axhline(max(z[:, f].min(), 0.0) + h * 100.0, color=c, lw=0.6, ls=ls)
     ax.axhline(0.0, color="#888888", lw=0.8)
-    ax.axhline(h * 100.0, color="#bb3333", lw=0.8, ls=":", label=f"contact threshold ({h * 100:g} cm)")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("foot height (cm)")
     ax.set_title("Foot height above the ground")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
-
-
-def contacts_from_height(
-    joints: np.ndarray,
-    feet: Sequence[int] = FEET,
-    ground: GroundHeight = flat_ground,
-    contact_height: float | None = None,
-) -> np.ndarray:
-    """(T, 2) bool: foot joint lower than ``contact_height`` (default ``config/eval.yaml``)."""
-    h = config.load("eval")["foot_contact_height"] if contact_height is None else contact_height
-    return foot_heights(joints, feet, ground) < h
 
 
 def plot_contacts(series: Mapping[str, np.ndarray], fps: float) -> Figure:
@@ -194,7 +179,7 @@ def standard_plots(
     rate = fps.pop()
     joints = {name: motion_joints(m, rest_joints) for name, m in motions.items()}
     contacts = {
-        name: m.contacts if m.contacts is not None else contacts_from_height(joints[name], ground=ground)
+        name: m.contacts if m.contacts is not None else foot_contacts(joints[name], ground=ground)
         for name, m in motions.items()
     }
     return {
