@@ -8,7 +8,9 @@ head above 0.6 of the reference height, mean joint error <= 0.35 m: the tracker'
 CMA-ES at ``n`` samples runs ``max(1, n // popsize)`` generations of popsize 6.
 
 Part 2 (``--track``): whole held-apart clips tracked by :class:`mocon.control.tracker.Tracker` with
-each sampler at N samples per frame, K = 10; success rate over ``--trials`` trials and the mean L_sam.
+each sampler at N samples per frame (``--track-n``, several values give the samples each sampler needs
+for a success rate), K = 10; CMA-ES gets N / 60 generations (N rollouts per frame); success rate over
+``--trials`` trials, mean frames reached and mean L_sam.
 
     .venv/bin/python experiments/prior_vs_samplers.py out/prior_data/heldout --weights DIR [--n 50 200]
 """
@@ -38,10 +40,10 @@ def fallen(dyn, roll, ref_states: np.ndarray) -> np.ndarray:
     return ~ok
 
 
-def one_frame(dyn, sampler, states, refs, n, rng):
+def one_frame(dyn, sampler, states, refs, bases, n, rng):
     best, mean, success = [], [], []
     for i in range(len(states)):
-        s, r = states[i : i + 1], refs[i : i + 1]
+        s, r, b = states[i : i + 1], refs[i : i + 1], bases[i : i + 1]
         frame = ReferenceFrame(index=i, pose=r[0, 6:57], state=r[0])
         if isinstance(sampler, CMAESSampler):
             sampler.rounds = max(1, n // sampler.popsize)
@@ -49,14 +51,14 @@ def one_frame(dyn, sampler, states, refs, n, rng):
             losses, falls = [], []
             for _ in range(sampler.rounds):
                 dq = sampler.propose(s, frame, sampler.popsize, rng)
-                loss, roll = score_corrections(dyn, s, r, dq)
+                loss, roll = score_corrections(dyn, s, r, b, dq)
                 sampler.observe(dq, loss)
                 losses.append(loss[0])
                 falls.append(fallen(dyn, roll, r))
             loss, fall = np.concatenate(losses), np.concatenate(falls)
         else:
             dq = sampler.propose(s, frame, n, rng)
-            loss, roll = score_corrections(dyn, s, r, dq)
+            loss, roll = score_corrections(dyn, s, r, b, dq)
             loss, fall = loss[0], fallen(dyn, roll, r)
         ok = np.isfinite(loss)
         j = int(np.argmin(np.where(ok, loss, np.inf)))
@@ -66,17 +68,17 @@ def one_frame(dyn, sampler, states, refs, n, rng):
     return np.nanmean(best), np.nanmean(mean), float(np.mean(success))
 
 
-def samplers(weights: Path, lead: float | None = 0.0):
-    """``lead``: the prior's base-target shift (0 for part 1, which simulates q~ + dq; None: the
-    tracker's ``control.yaml`` target_lead)."""
+def samplers(weights: Path):
+    """The samplers compared; corrections of all of them are relative to the tracker's base target
+    (``control.yaml`` target_lead), as the data's ``base`` (the prior shifts by its weights' lead)."""
     out = {
         "uniform": make_sampler("uniform"),
         "gaussian": make_sampler("gaussian"),
         "cmaes": CMAESSampler(popsize=6, generations=1, sigma0=0.01, warm_start=False),
-        "prior": PriorSampler(weights / "prior_two-branch.pt", target_lead=lead),
+        "prior": PriorSampler(weights / "prior_two-branch.pt"),
     }
     if (weights / "prior_kl.pt").is_file():
-        out["prior w/o two-branch"] = PriorSampler(weights / "prior_kl.pt", target_lead=lead)
+        out["prior w/o two-branch"] = PriorSampler(weights / "prior_kl.pt")
     return out
 
 
@@ -87,13 +89,13 @@ def main() -> None:
     ap.add_argument("--n", type=int, nargs="*", default=[50, 200, 1000], help="none: skip part 1")
     ap.add_argument("--pairs", type=int, default=48)
     ap.add_argument("--track", nargs="*", default=None, help="clips to track (e.g. kick jump)")
-    ap.add_argument("--track-n", type=int, default=200)
+    ap.add_argument("--track-n", type=int, nargs="+", default=[200], help="N per frame (several: a row each)")
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
     dyn = make_dynamics(nthread=2)
     data = load_dataset(a.data)
-    states, refs = data["state"][: a.pairs], data["ref_state"][: a.pairs]
+    states, refs, bases = data["state"][: a.pairs], data["ref_state"][: a.pairs], data["base"][: a.pairs]
     print(f"{len(states)} held-apart pairs from {sorted(set(data['clip'][: a.pairs]))}; "
           f"CMA-ES pseudo GT (30 gen x 6): best L_sam {data['best_loss'][: a.pairs].mean():.3f}, "
           f"dq=0: {np.minimum(data['zero_loss'][: a.pairs], 1e6).mean():.3f}")  # fmt: skip
@@ -101,7 +103,7 @@ def main() -> None:
     for n in a.n:
         for name, smp in samplers(a.weights).items():
             t0 = time.time()
-            b, m, s = one_frame(dyn, smp, states, refs, n, np.random.default_rng(a.seed))
+            b, m, s = one_frame(dyn, smp, states, refs, bases, n, np.random.default_rng(a.seed))
             print(
                 f"| {name} | {n} | {b:.3f} | {m:.3f} | {100 * s:.0f}% |  ({time.time() - t0:.0f} s)",
                 flush=True,
@@ -110,19 +112,23 @@ def main() -> None:
         from mocon.control.tracker import Tracker, TrackSettings
         from mocon.formats.deepmimic import load_deepmimic
 
-        print("\n| sampler | clip | N | success | mean L_sam |\n|---|---|---|---|---|")
+        print("\n| sampler | clip | N | success | frames | mean L_sam | s |\n|---|---|---|---|---|---|---|")
         for clip in a.track:
-            motion = load_deepmimic(clip, fps=30, rest=dyn.character.rest_joints)
-            for name, smp in samplers(a.weights, lead=None).items():
-                if isinstance(smp, CMAESSampler):
-                    smp = CMAESSampler(popsize=6, generations=max(1, a.track_n // 60), sigma0=0.01)
-                st = TrackSettings.from_config(num_samples=a.track_n, num_saved=10)
-                res = Tracker(dyn, smp, st).track(motion, trials=a.trials, seed=a.seed)
-                ml = np.mean([t.mean_loss for t in res.trials])
-                print(
-                    f"| {name} | {clip} | {a.track_n} | {100 * res.success_rate:.0f}% | {ml:.3f} |",
-                    flush=True,
-                )
+            motion = load_deepmimic(clip, fps=30, body=dyn.body)
+            for n in a.track_n:
+                for name, smp in samplers(a.weights).items():
+                    if isinstance(smp, CMAESSampler):  # n rollouts per frame: n / (K popsize) generations
+                        smp = make_sampler("cmaes", {"generations": max(1, n // 60)})
+                    st = TrackSettings.from_config(num_samples=n, num_saved=10)
+                    t0 = time.time()
+                    res = Tracker(dyn, smp, st).track(motion, trials=a.trials, seed=a.seed)
+                    ml = np.mean([t.mean_loss for t in res.trials])
+                    frames = np.mean([t.frames_done for t in res.trials])
+                    print(
+                        f"| {name} | {clip} | {n} | {100 * res.success_rate:.0f}% | {frames:.1f} "
+                        f"| {ml:.3f} | {time.time() - t0:.0f} |",
+                        flush=True,
+                    )
     dyn.close()
 
 

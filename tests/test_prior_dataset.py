@@ -1,11 +1,14 @@
 """mocon.prior.dataset: pairs, CMA-ES pseudo ground truth, shards that a rerun skips."""
 
 import copy
+import json
 import os
 
 import numpy as np
 import pytest
 
+from mocon import config
+from mocon.control.tracker import lead_targets
 from mocon.errors import MoconError
 from mocon.prior.dataset import SHARD_KEYS, load_dataset, prior_config, select_pairs, write_dataset
 
@@ -37,6 +40,11 @@ def test_writer_resumes_without_redoing_shards(tmp_path):
     # pseudo GT: finite, std floored, fixed coordinates pinned, CMA-ES never worse than dq = 0
     assert np.isfinite(first["mu"]).all() and (first["std"] >= ds["min_std"] - 1e-12).all()
     assert (first["best_loss"] <= first["zero_loss"] + 1e-12).all()
+    # corrections are relative to the tracker's base target (lead recorded in meta.json)
+    lead = json.loads((out / "meta.json").read_text())["settings"]["target_lead"]
+    assert lead == config.load("control")["target_lead"] > 0
+    np.testing.assert_allclose(first["base"], lead_targets(first["ref_state"], lead))
+    assert np.abs(first["base"] - first["ref_state"][:, 6:57]).max() > 1e-3
 
     mtime0 = os.stat(files[0]).st_mtime_ns
     files[1].unlink()

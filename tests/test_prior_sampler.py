@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mocon.control.samplers import ReferenceFrame, Sampler, correction_bounds
+from mocon.control.tracker import lead_targets
 from mocon.prior.dataset import add_noise, clip_states, make_dynamics, prior_config, score_corrections
 from mocon.prior.networks import Prior
 from mocon.prior.sampler import PriorSampler, default_weights
@@ -54,14 +55,15 @@ def _mean_loss(dyn, smp, states, ref, n=16, seed=0):
     for i in range(len(states)):
         frame = ReferenceFrame(index=1, pose=ref[i, 6:57], state=ref[i])
         dq = smp.propose(states[i : i + 1], frame, n, rng)
-        loss, _ = score_corrections(dyn, states[i : i + 1], ref[i : i + 1], dq)
+        base = lead_targets(ref[i : i + 1], smp.target_lead)  # the tracker's base target
+        loss, _ = score_corrections(dyn, states[i : i + 1], ref[i : i + 1], base, dq)
         out.append(np.minimum(loss, 1e3))  # a blown-up rollout counts as a large loss
     return float(np.mean(out))
 
 
 def test_trained_prior_beats_untrained_on_heldout_pairs(dyn, heldout):
     states, ref = heldout
-    trained = PriorSampler(target_lead=0.0)  # score_corrections simulates q~ + dq, as the training data
+    trained = PriorSampler()
     torch_seed = 0
     import torch
 
@@ -69,7 +71,8 @@ def test_trained_prior_beats_untrained_on_heldout_pairs(dyn, heldout):
     fresh = Prior(trained.model.net_cfg, trained.model.encoder.free.numpy())
     # same input normalisation: only the learnt weights differ
     fresh.encoder.norm.load_state_dict(trained.model.encoder.norm.state_dict())
-    untrained = PriorSampler(fresh, target_lead=0.0)
+    fresh.extra = dict(trained.model.extra)  # the same base-target convention
+    untrained = PriorSampler(fresh)
     l_trained = _mean_loss(dyn, trained, states, ref)
     l_untrained = _mean_loss(dyn, untrained, states, ref)
     assert l_trained < l_untrained, (l_trained, l_untrained)

@@ -9,7 +9,7 @@ import pytest
 from mocon.errors import MoconError
 from mocon.prior.dataset import prior_config, write_dataset
 from mocon.prior.networks import Prior
-from mocon.prior.train import read_log, train
+from mocon.prior.train import dataset_lead, read_log, train
 
 
 @pytest.fixture(scope="module")
@@ -47,6 +47,8 @@ def test_resume_gives_the_same_curve(data_dir, tmp_path, stage):
         assert np.array_equal(va.numpy(), vb.numpy()), ka
     if stage == "two-branch":
         assert all(r["sim"] > 0 and r["rec"] > 0 for r in straight["rows"])
+    assert all(r["reg"] > 0 for r in straight["rows"])  # L_reg = lambda ||phi||^2 is in the loss
+    assert pa.extra["target_lead"] == dataset_lead(data_dir) > 0  # the sampler shifts by it
 
 
 def test_kl_decreases(data_dir, tmp_path):

@@ -136,3 +136,29 @@ def test_reference_is_grounded_on_flat_ground(dyn):
     tr.setup(ref, None)
     assert tr.ground_shift == pytest.approx(-off)
     np.testing.assert_allclose(tr.ref_states[:, 2], s[:, 2] - off)
+
+
+def test_stance_grounding_plants_the_support_foot_and_keeps_flight(dyn):
+    """With one shift for the clip the kick's stance foot hovers 3-6 cm above the ground for the whole
+    kick; stance grounding puts the planted foot on z = 0 at every support frame, no foot below the
+    ground anywhere, and the jump's flight phase keeps its height."""
+    from mocon.control.grounding import ground_states
+
+    kick = dyn.reference_states(load_deepmimic("kick", fps=30, body=dyn.body))
+    clip, _ = ground_states(dyn, kick, "clip")
+    stance, shift = ground_states(dyn, kick, "stance")
+    low_clip, low_stance = dyn.foot_lows(clip).min(1), dyn.foot_lows(stance).min(1)
+    assert np.mean(low_clip > 0.02) > 0.6  # the hovering reference
+    assert np.mean(low_stance < 1e-3) > 0.9 and low_stance.min() > -1e-6
+    # only the root height moved, and its vertical velocity with it
+    np.testing.assert_allclose(stance[:, 3:57], kick[:, 3:57])
+    np.testing.assert_allclose(stance[:, 2] - kick[:, 2], shift)
+    np.testing.assert_allclose(stance[:, 59] - kick[:, 59], np.gradient(shift, 1 / 30.0))
+    jump = dyn.reference_states(load_deepmimic("jump", fps=30, body=dyn.body))
+    low = dyn.foot_lows(ground_states(dyn, jump, "stance")[0]).min(1)
+    assert low.max() > 0.15 and low.min() > -1e-6  # the flight is kept, the landing not sunk
+    tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(ground_reference="stance"))
+    tr.setup(load_deepmimic("kick", fps=30, body=dyn.body), None)
+    np.testing.assert_allclose(tr.ref_states, stance)
+    with pytest.raises(MoconError, match="ground_reference"):
+        ground_states(dyn, kick, "floor")

@@ -15,9 +15,14 @@ max_resampling: 100      # redraws of candidates whose rollout is invalid (explo
 # 0.03/0.03 (experiments/diagnose_tracking.py). 0 = the paper's q_bar = q~ + dq. The corrections dq
 # (what samplers and the prior produce) are relative to this lead target.
 target_lead: 0.1         # s
-# Shift the reference vertically so the lowest point of the character's feet over the clip is on z = 0
-# (flat ground only). DeepMimic clips on the FreeBody character sink 17.5 mm (walk) into the floor.
-ground_reference: true
+# Shift the reference vertically onto flat ground (mocon.control.grounding): none; clip (one shift: the
+# lowest foot point over the clip on z = 0; DeepMimic walk on FreeBody sinks 17.5 mm); stance (per
+# frame: the planted foot on z = 0, interpolated through flight). With clip, the kick's stance foot
+# hovers 3-6 cm for the whole kick (the run's 6 cm) and the tracker hops, drifts and falls.
+ground_reference: stance
+grounding:
+  max_height: 0.08       # m: the lower foot is planted when at most this high after the clip shift ...
+  max_speed: 0.6         # m/s: ... and its ankle slower than this
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

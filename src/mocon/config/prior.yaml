@@ -37,7 +37,8 @@ network:
 train:
   lr: 1.0e-4
   batch_size: 32
-  weight_decay: 1.0e-4     # L_reg = ||phi||^2, as AdamW's decoupled weight decay
+  weight_decay: 0.0        # AdamW's decoupled decay (L_reg below is explicit instead)
+  lambda_reg: 1.0e-5       # L_reg = lambda_reg ||phi||^2 (Eq. 8), sum of squares of the trained weights
   lambda_kl: 0.2           # weight of L_kl in the two-branch stage (Eq. 9)
   lambda_sim: 1.0
   lambda_rec: 1.0

@@ -74,6 +74,12 @@ class SimDynamics:
     def ground_offset(self, states: np.ndarray) -> float | None:
         """The lowest point of the feet (ankle link boxes) over (T, 114) states, metres above z = 0;
         None when the terrain is not the flat ground plane z = 0 (then nothing is shifted)."""
+        low = self.foot_lows(states)
+        return None if low is None else float(low.min())
+
+    def foot_lows(self, states: np.ndarray) -> np.ndarray | None:
+        """(T, 2) height of the lowest point of the left and right foot (ankle link boxes) above z = 0
+        per state; None when the terrain is not the flat ground plane z = 0."""
         import mujoco
 
         m = self.sim.model
@@ -87,23 +93,22 @@ class SimDynamics:
         if not flat or len(world) == 0:
             return None
         feet = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ("left_ankle", "right_ankle")]
-        feet = [g for g in feet if g >= 0]
-        if not feet:
+        if min(feet) < 0:
             return None
         d = mujoco.MjData(m)
         qpos, _ = self.sim.map.to_mujoco(np.atleast_2d(states))
-        low = np.inf
-        for qp in qpos:
+        low = np.empty((len(qpos), 2))
+        for t, qp in enumerate(qpos):
             d.qpos[:] = qp
             mujoco.mj_kinematics(m, d)
-            for g in feet:
+            for i, g in enumerate(feet):
                 rot = d.geom_xmat[g].reshape(3, 3)
                 if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
                     depth = np.abs(rot[2]) @ m.geom_size[g]
                 else:  # sphere / capsule: radius (+ half length along the axis)
                     capsule = m.geom_type[g] == mujoco.mjtGeom.mjGEOM_CAPSULE
                     depth = m.geom_size[g, 0] + (abs(rot[2, 2]) * m.geom_size[g, 1] if capsule else 0.0)
-                low = min(low, float(d.geom_xpos[g, 2] - depth))
+                low[t, i] = float(d.geom_xpos[g, 2] - depth)
         return low
 
     def features(self, states: np.ndarray) -> Features:

@@ -37,6 +37,7 @@ import numpy as np
 
 from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF, NUM_KEYPOINTS
+from mocon.control.grounding import ground_states
 from mocon.control.losses import TERMS, Features, loss_sam, loss_terms, weights_from
 from mocon.control.samplers import ReferenceFrame, Sampler
 from mocon.errors import MoconError
@@ -92,7 +93,9 @@ class TrackSettings:
     max_restarts: int = 10
     sampling_hz: float = 30.0
     target_lead: float = 0.0  # s: PD target = q~_t (+) lead * qdot~_t (velocity feed-forward), 0 = paper
-    ground_reference: bool = False  # shift the reference vertically so its feet touch flat ground
+    ground_reference: str = "none"  # none | clip | stance: set the reference's feet on flat ground
+    ground_max_height: float = 0.08  # m, stance grounding: a planted foot is at most this high ...
+    ground_max_speed: float = 0.6  # m/s, ... and slower than this (mocon.control.grounding)
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
 
     @classmethod
@@ -111,7 +114,9 @@ class TrackSettings:
             max_restarts=int(c["max_restarts"]),
             sampling_hz=float(c["sampling_hz"]),
             target_lead=float(c.get("target_lead", 0.0)),
-            ground_reference=bool(c.get("ground_reference", False)),
+            ground_reference=_ground_mode(c.get("ground_reference", "none")),
+            ground_max_height=float(c.get("grounding", {}).get("max_height", 0.08)),
+            ground_max_speed=float(c.get("grounding", {}).get("max_speed", 0.6)),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
         )
         for k, v in overrides.items():
@@ -253,13 +258,13 @@ class Tracker:
         self.ref_states = self.dyn.reference_states(self.ref)
         if not np.isfinite(self.ref_states).all():
             raise MoconError(f"{motion.source}: the reference gives non-finite character states")
-        self.ground_shift = 0.0
-        if self.settings.ground_reference and hasattr(self.dyn, "ground_offset"):
-            off = self.dyn.ground_offset(self.ref_states)
-            if off is not None:
-                self.ground_shift = -float(off)
-                self.ref_states = self.ref_states.copy()
-                self.ref_states[:, 2] += self.ground_shift
+        self.ground_shift = np.zeros(self.ref.num_frames)  # (T,) m, added to the reference root height
+        if self.settings.ground_reference != "none" and hasattr(self.dyn, "foot_lows"):
+            s = self.settings
+            self.ref_states, self.ground_shift = ground_states(
+                self.dyn, self.ref_states, _ground_mode(s.ground_reference), s.ground_max_height,
+                s.ground_max_speed, s.sampling_hz,
+            )  # fmt: skip
         self.base_targets = lead_targets(self.ref_states, self.settings.target_lead)
         self.ref_feat = self.dyn.features(self.ref_states)
         self.num_frames = self.ref.num_frames
@@ -471,6 +476,13 @@ class TrialState:
             for i in range(d["states"].shape[0])
         ]
         return cls(int(d["seed"]), beams, int(d["restarts"]), json.loads(str(d["rng"])))
+
+
+def _ground_mode(value: Any) -> str:
+    """``ground_reference`` as a mode name (YAML true / false mean ``clip`` / ``none``)."""
+    if isinstance(value, bool):
+        return "clip" if value else "none"
+    return str(value)
 
 
 def lead_targets(states: np.ndarray, lead: float) -> np.ndarray:

@@ -206,7 +206,8 @@ def capture(
         dyn.close()
     physical = result.motion
     # the reference as tracked: at the sampling rate, set on the ground like the tracker set it
-    reference30 = replace(tracker.ref, trans=tracker.ref.trans + np.array([0.0, 0.0, tracker.ground_shift]))
+    lift = tracker.ground_shift[:, None] * np.array([0.0, 0.0, 1.0])
+    reference30 = replace(tracker.ref, trans=tracker.ref.trans + lift)
     files = {"reference": out / "reference.npz", "physical": out / "physical.npz",
              "bvh": out / "physical.bvh", "metrics": out / "metrics.json"}  # fmt: skip
     physical.save(files["physical"])

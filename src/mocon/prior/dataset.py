@@ -2,19 +2,26 @@
 details" and "CMA-ES").
 
 A pair is (character state ``s_{t-1}``, reference pose ``q~_t``) taken from a mocap clip resampled to the
-sampling rate (30 Hz): the state of frame ``t-1`` comes from the clip by interpolation (slerp of the
-rows, :meth:`mocon.motion.Motion.resample`; velocities by central finite differences, as the tracker's
-reference, :class:`mocon.control.dynamics.SimDynamics`) plus Gaussian noise (``prior.yaml``
-``dataset.noise``) "to simulate the discrepancy of real simulation"; the reference is the clip's frame
-``t``. For each pair a ``(mu_w, lambda)``-CMA-ES (:class:`mocon.control.samplers.CMAESSampler`, popsize 6,
-30 generations) searches the 51-D correction ``dq`` minimising ``L_sam`` (:mod:`mocon.control.losses`,
-weights of ``control.yaml``) of the state simulated for one frame from ``s_{t-1}`` under the target
-``q~_t + dq`` against the reference state at ``t``. Its final mean and per-coordinate std are the pseudo
-ground-truth distribution ``D(mu, sigma)`` of Eq. 5 (std floored at ``dataset.min_std``; coordinates
+sampling rate (30 Hz) and prepared as the tracker prepares a reference: retargeted with the
+foot-preserving leg IK onto the character's body (``load_deepmimic(clip, body=...)``), shifted so the
+feet touch the ground (``control.yaml`` ``ground_reference``). The state of frame ``t-1`` comes from the
+clip by interpolation (slerp of the rows, :meth:`mocon.motion.Motion.resample`; velocities by central
+finite differences, as the tracker's reference, :class:`mocon.control.dynamics.SimDynamics`) plus
+Gaussian noise (``prior.yaml`` ``dataset.noise``) "to simulate the discrepancy of real simulation"; the
+reference is the clip's frame ``t``. For each pair a ``(mu_w, lambda)``-CMA-ES
+(:class:`mocon.control.samplers.CMAESSampler`, popsize 6, 30 generations) searches the 51-D correction
+``dq`` minimising ``L_sam`` (:mod:`mocon.control.losses`, weights of ``control.yaml``) of the state
+simulated for one frame from ``s_{t-1}`` under the target ``base_t (+) dq`` against the reference state
+at ``t``, where ``base_t = R(q~_t) exp(lead w~_t)`` is the tracker's base target
+(:func:`mocon.control.tracker.lead_targets`, ``control.yaml`` ``target_lead``; the lead used is stored
+in ``meta.json`` and in the trained weights, so a tracker with another lead can shift the corrections).
+Its final mean and per-coordinate std are the pseudo ground-truth distribution ``D(mu, sigma)`` of Eq. 5
+(std floored at ``dataset.min_std``; coordinates
 with a zero-width bound get mean 0 and that floor).
 
 Output: ``DIR/meta.json`` (clips, pairs, seed, settings) and ``DIR/shard_XXXXX.npz``, each holding
-``shard_size`` pairs: ``state`` (P, 114) noisy start states, ``ref_state`` (P, 114), ``ref_joints``
+``shard_size`` pairs: ``state`` (P, 114) noisy start states, ``ref_state`` (P, 114), ``base`` (P, 51)
+base targets, ``ref_joints``
 (P, 24, 3) world joints of the reference, ``mu``/``std``/``best`` (P, 51), ``zero_loss`` (L_sam of
 ``dq = 0``), ``best_loss``, ``mean_loss`` (L_sam at the final mean), ``clip``, ``frame``. Shards are
 written atomically and a rerun skips the ones that exist, so an interrupted run resumes. Shards run in
@@ -42,7 +49,7 @@ from mocon.fileio import atomic_path
 from mocon.sim.state import Q_DIM
 
 SHARD_KEYS = (
-    "state", "ref_state", "ref_joints", "mu", "std", "best", "zero_loss", "best_loss", "mean_loss",
+    "state", "ref_state", "base", "ref_joints", "mu", "std", "best", "zero_loss", "best_loss", "mean_loss",
     "clip", "frame",
 )  # fmt: skip
 
@@ -64,21 +71,22 @@ def score_corrections(
     dyn: Any,
     states: np.ndarray,
     ref_states: np.ndarray,
+    base: np.ndarray,
     corrections: np.ndarray,
     ref_features: Features | None = None,
     weights: dict[str, float] | None = None,
 ) -> tuple[np.ndarray, Any]:
     """L_sam (P, m) of corrections (P, m, 51) from start states (P, 114) against references (P, 114).
 
-    Each pair has its own reference (target ``q~_t + dq`` and the loss); inf where the rollout blew up.
-    Returns the losses and the rollout (P*m results, pair-major).
+    Each pair has its own reference (target ``base + dq``, ``base`` (P, 51), and the loss); inf where the
+    rollout blew up. Returns the losses and the rollout (P*m results, pair-major).
     """
     p, m, _ = corrections.shape
     if weights is None:
         weights = weights_from(config.load("control")["weights"])
     if ref_features is None:
         ref_features = dyn.features(ref_states)
-    targets = ref_states[:, None, 6:Q_DIM] + corrections
+    targets = base[:, None] + corrections
     roll = dyn.rollout(states, targets)
     out = np.empty((p, m))
     for i in range(p):
@@ -92,6 +100,7 @@ def cmaes_pseudo_gt(
     dyn: Any,
     states: np.ndarray,
     ref_states: np.ndarray,
+    base: np.ndarray,
     rng: np.random.Generator,
     settings: dict[str, Any] | None = None,
     index: int = 0,
@@ -108,12 +117,14 @@ def cmaes_pseudo_gt(
         warm_start=False,
     )
     frame = ReferenceFrame(index=index, pose=np.zeros(NUM_ACTUATED_DOF), state=np.zeros(114))
-    zero_loss, _ = score_corrections(dyn, states, ref_states, np.zeros((p, 1, NUM_ACTUATED_DOF)), ref_feat)
+    zero_loss, _ = score_corrections(
+        dyn, states, ref_states, base, np.zeros((p, 1, NUM_ACTUATED_DOF)), ref_feat
+    )
     best_loss = zero_loss[:, 0].copy()
     best = np.zeros((p, NUM_ACTUATED_DOF))
     for _ in range(sampler.rounds):
         corr = sampler.propose(states, frame, sampler.popsize, rng)
-        loss, _ = score_corrections(dyn, states, ref_states, corr, ref_feat)
+        loss, _ = score_corrections(dyn, states, ref_states, base, corr, ref_feat)
         for _ in range(int(cfg.get("max_resampling", 0))):
             bad = ~np.isfinite(loss)
             if not bad.any():
@@ -122,7 +133,9 @@ def cmaes_pseudo_gt(
             fresh = sampler.redraw(ki, rng)
             corr = corr.copy()
             corr[ki, mi] = fresh
-            sub, _ = score_corrections(dyn, states[ki], ref_states[ki], fresh[:, None], ref_feat[ki])
+            sub, _ = score_corrections(
+                dyn, states[ki], ref_states[ki], base[ki], fresh[:, None], ref_feat[ki]
+            )
             loss[ki, mi] = sub[:, 0]
         sampler.observe(corr, loss)
         i = np.argmin(loss, axis=1)
@@ -135,18 +148,23 @@ def cmaes_pseudo_gt(
     for k, es in enumerate(sampler._es):
         mu[k, free] = es.result.xfavorite
         std[k, free] = np.maximum(np.asarray(es.result.stds), min_std)
-    mean_loss, _ = score_corrections(dyn, states, ref_states, mu[:, None], ref_feat)
+    mean_loss, _ = score_corrections(dyn, states, ref_states, base, mu[:, None], ref_feat)
     return {"mu": mu, "std": std, "best": best, "zero_loss": zero_loss[:, 0], "best_loss": best_loss,
             "mean_loss": mean_loss[:, 0]}  # fmt: skip
 
 
 # ------------------------------------------------------------------------------------ pairs
-def clip_states(dyn: Any, clip: str, fps: float) -> np.ndarray:
-    """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``."""
+def clip_states(dyn: Any, clip: str, fps: float, ground: bool = True) -> np.ndarray:
+    """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``, as the
+    tracker prepares them: foot-preserving retarget onto its body, feet on the ground with ``ground``."""
     from mocon.formats.deepmimic import load_deepmimic
 
-    motion = load_deepmimic(clip, fps=fps, rest=dyn.character.rest_joints)
-    return dyn.reference_states(motion)
+    states = dyn.reference_states(load_deepmimic(clip, fps=fps, body=dyn.body))
+    off = dyn.ground_offset(states) if ground else None
+    if off is not None:
+        states = states.copy()
+        states[:, 2] -= off
+    return states
 
 
 def clip_lengths(clips: Sequence[str], fps: float) -> list[int]:
@@ -211,17 +229,22 @@ def run_shard(job: ShardJob) -> dict[str, float]:
     cache = _WORKER["clips"]
     ds = job.settings
     fps = float(ds["fps"])
+    from mocon.control.tracker import lead_targets
+
     for c, _ in job.pairs:
         if c not in cache:
-            cache[c] = clip_states(dyn, c, fps)
+            cache[c] = clip_states(dyn, c, fps, bool(ds["ground_reference"]))
     rng = np.random.default_rng([job.seed, 1, job.index])
     ref = np.stack([cache[c][t] for c, t in job.pairs])
     prev = np.stack([cache[c][t - 1] for c, t in job.pairs])
     states = add_noise(prev, ds["noise"], rng)
-    gt = cmaes_pseudo_gt(dyn, states, ref, rng, {**ds["cmaes"], "min_std": ds["min_std"]}, index=job.index)
+    base = lead_targets(ref, float(ds["target_lead"]))
+    cma_cfg = {**ds["cmaes"], "min_std": ds["min_std"]}
+    gt = cmaes_pseudo_gt(dyn, states, ref, base, rng, cma_cfg, index=job.index)
     arrays = {
         "state": states,
         "ref_state": ref,
+        "base": base,
         "ref_joints": dyn.features(ref).joints,
         **gt,
         "clip": np.array([c for c, _ in job.pairs]),
@@ -255,7 +278,10 @@ def write_dataset(
     if pairs < 1:
         raise MoconError(f"--pairs must be >= 1, got {pairs}")
     names = [read_clip(c).name for c in clips]  # validates the names
-    ds = dict(prior_config()["dataset"]) if settings is None else settings
+    ds = dict(prior_config()["dataset"]) if settings is None else dict(settings)
+    control = config.load("control")  # the tracker's conventions, recorded with the data
+    ds.setdefault("target_lead", float(control.get("target_lead", 0.0)))
+    ds.setdefault("ground_reference", bool(control.get("ground_reference", False)))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"clips": names, "pairs": int(pairs), "seed": int(seed), "settings": ds}

@@ -101,6 +101,7 @@ class Prior(nn.Module):
     def __init__(self, net_cfg: dict[str, Any], free: np.ndarray | None = None) -> None:
         super().__init__()
         self.net_cfg = dict(net_cfg)
+        self.extra: dict[str, Any] = {}  # what training recorded (stage, epoch, data, target_lead)
         c = self.net_cfg
         self.encoder = DistributionEncoder(
             int(c["encoder_hidden"]), int(c["encoder_layers"]), float(c["leaky_slope"]),
@@ -125,6 +126,7 @@ class Prior(nn.Module):
             blob = torch.load(path, map_location="cpu", weights_only=False)
             model = cls(blob["net_cfg"])
             model.load_state_dict(blob["state_dict"])
+            model.extra = dict(blob.get("extra", {}))
         except (OSError, KeyError, RuntimeError, EOFError) as exc:
             raise MoconError(f"{path}: not a prior weights file ({exc})") from None
         model.eval()

@@ -81,15 +81,17 @@ class PriorSampler(Sampler):
         return self._draw(self._mu, self._sigma, n, rng)
 
     def _base_offset(self, reference: ReferenceFrame) -> np.ndarray:
-        """The prior's corrections are relative to q~_t (the paper's target q~ + dq, as in its training
-        data); the tracker adds them to its base target ``R(q~) exp(target_lead w~)``
-        (``control.yaml`` ``target_lead``): shift by ``q~ - base`` so the absolute targets agree."""
-        if self.target_lead == 0.0:
+        """The prior's corrections are relative to the base target of its training data,
+        ``R(q~) exp(lead_data w~)`` (``target_lead`` recorded in the weights; 0, i.e. the paper's
+        ``q~ + dq``, for weights that record none); the tracker adds them to its own base
+        ``R(q~) exp(target_lead w~)``: shift by the difference so the absolute targets agree."""
+        data_lead = float(self.model.extra.get("target_lead", 0.0))
+        if self.target_lead == data_lead:
             return np.zeros(NUM_ACTUATED_DOF)
         from mocon.control.tracker import lead_targets
 
         ref = np.asarray(reference.state, dtype=np.float64)[None]
-        return ref[0, 6:Q_DIM] - lead_targets(ref, self.target_lead)[0]
+        return lead_targets(ref, data_lead)[0] - lead_targets(ref, self.target_lead)[0]
 
     def redraw(self, state_index: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         idx = np.asarray(state_index, dtype=int)

@@ -5,17 +5,20 @@ Stage ``kl`` (pre-training): the encoder alone, ``L_kl = KL(Q(dq | s_{t-1}, q~_t
 coordinates).
 
 Stage ``two-branch``: starts from the ``kl`` weights of the same directory. Per batch a correction is
-drawn from the encoder by reparameterisation, ``dq = mu + sigma * eps``, the target ``q_bar = q~_t + dq``
-is simulated for one frame from ``s_{t-1}`` by the real simulator (the non-differentiable physical
-branch, one batched MuJoCo rollout), and the pose decoder (target, state) -> (pose, joints) is trained
+drawn from the encoder by reparameterisation, ``dq = mu + sigma * eps``, the target ``q_bar = base_t + dq``
+(the tracker's base target of the pair, :mod:`mocon.prior.dataset`) is simulated for one frame from
+``s_{t-1}`` by the real simulator (the non-differentiable physical branch, one batched MuJoCo rollout),
+and the pose decoder (target, state) -> (pose, joints) is trained
 to imitate it while its output is pulled to the reference:
 
     L_sim = ||q^_t - q_t||^2 + w_j ||j^_t - j_t||^2       (Eq. 6, q, j simulated)
     L_rec = ||q^_t - q~_t||^2 + w_j ||j^_t - j~_t||^2     (Eq. 7, q~, j~ the reference)
     L_dist = L_sim + L_rec + lambda L_kl + L_reg         (Eq. 9, lambda = 0.2)
 
-``L_reg = ||phi||^2`` (Eq. 8) is AdamW's decoupled weight decay. L_rec reaches the encoder through the
-sampled target: the encoder learns to propose targets whose (decoded) simulation lands on the reference.
+``L_reg = lambda_reg ||phi||^2`` (Eq. 8, the sum of squares of every trained parameter) is added to
+the loss of both stages (AdamW's own decoupled decay is ``weight_decay``, 0 by default).
+L_rec reaches the encoder through the sampled target: the encoder learns to propose targets whose
+(decoded) simulation lands on the reference.
 Rollouts that blew up are left out of L_sim. Joints are in the heading frame of ``s_{t-1}``. For the
 first ``decoder_warmup_epochs`` epochs only the decoder learns, from L_sim (encoder frozen): until the
 decoder imitates the simulator, L_rec's gradient through it would steer the encoder at random.
@@ -48,7 +51,7 @@ from mocon.prior.networks import Prior, kl_diag
 from mocon.sim.state import Q_DIM
 
 STAGES = ("kl", "two-branch")
-LOG_COLUMNS = ("epoch", "loss", "kl", "sim", "rec", "val_kl", "invalid")
+LOG_COLUMNS = ("epoch", "loss", "kl", "sim", "rec", "reg", "val_kl", "invalid")
 
 
 def prepare(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -61,6 +64,7 @@ def prepare(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         "mu": data["mu"].astype(np.float32),
         "std": data["std"].astype(np.float32),
         "ref_pose": data["ref_state"][:, 6:Q_DIM].astype(np.float32),
+        "base": data["base"].astype(np.float32),
         "ref_joints": canonical_joints(data["ref_joints"], origin, rot).astype(np.float32),
         "state": state,
         "origin": origin,
@@ -80,6 +84,18 @@ def _write_log(path: Path, rows: list[dict[str, float]]) -> None:
         lines.append(",".join(str(int(r[c])) if c == "epoch" else f"{float(r[c]):.8g}" for c in LOG_COLUMNS))
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
+
+
+def dataset_lead(data_dir: str | os.PathLike[str]) -> float:
+    """The ``target_lead`` (s) of a dataset's base targets, from its ``meta.json``."""
+    import json
+
+    meta = Path(data_dir) / "meta.json"
+    try:
+        return float(json.loads(meta.read_text())["settings"]["target_lead"])
+    except (OSError, ValueError, KeyError) as exc:
+        msg = f"{meta}: no dataset settings with 'target_lead' ({exc}); regenerate the data"
+        raise MoconError(msg) from None
 
 
 def read_log(path: str | os.PathLike[str]) -> list[dict[str, float]]:
@@ -133,7 +149,7 @@ def train(
         model.decoder.norm.fit(d["cs"][tr])
         with torch.no_grad():  # decoder joints start at the mean reference joints (heading frame)
             model.decoder.net[-1].bias[-72:] = torch.as_tensor(d["ref_joints"][tr].mean(0).reshape(-1))
-    params = model.encoder.parameters() if stage == "kl" else model.parameters()
+    params = list(model.encoder.parameters() if stage == "kl" else model.parameters())
     opt = torch.optim.AdamW(params, lr=float(tc["lr"]), weight_decay=float(tc["weight_decay"]))
     np_rng = np.random.default_rng([seed, 11, STAGES.index(stage)])
     gen = torch.Generator().manual_seed(seed * 1000 + 17)
@@ -150,10 +166,13 @@ def train(
     elif resume:
         raise MoconError(f"{ckpt_path}: no checkpoint to resume from")
 
-    t = {k: torch.as_tensor(d[k]) for k in ("x", "cs", "mu", "std", "ref_pose", "ref_joints")}
+    t = {k: torch.as_tensor(d[k]) for k in ("x", "cs", "mu", "std", "ref_pose", "base", "ref_joints")}
     mask = torch.as_tensor(free)
     bs = int(tc["batch_size"])
     lam, lsim, lrec, wj = (float(tc[k]) for k in ("lambda_kl", "lambda_sim", "lambda_rec", "joint_weight"))
+    lreg = float(tc["lambda_reg"])
+    trained = list(params)
+    lead = dataset_lead(data_dir) if data is None else float(tc.get("target_lead", 0.0))
     warmup = int(tc.get("decoder_warmup_epochs", 0))
     dyn = make_dynamics(int(tc["nthread"])) if stage == "two-branch" else None
     from tqdm import tqdm
@@ -163,7 +182,7 @@ def train(
         for epoch in bar:
             model.train()
             order = np_rng.permutation(tr)
-            sums = {"loss": 0.0, "kl": 0.0, "sim": 0.0, "rec": 0.0, "invalid": 0.0}
+            sums = {"loss": 0.0, "kl": 0.0, "sim": 0.0, "rec": 0.0, "reg": 0.0, "invalid": 0.0}
             nb = 0
             for b0 in range(0, len(order), bs):
                 idx = order[b0 : b0 + bs]
@@ -180,7 +199,7 @@ def train(
                         mu, log_s = mu.detach(), log_s.detach()
                     eps = torch.randn(mu.shape, generator=gen)
                     dq = mu + torch.exp(log_s) * eps
-                    target = t["ref_pose"][idx] + dq
+                    target = t["base"][idx] + dq
                     roll = dyn.rollout(d["state"][idx], target.detach().double().numpy()[:, None])
                     ok = torch.as_tensor(~roll.invalid)
                     q_sim = torch.as_tensor(roll.states[:, 6:Q_DIM], dtype=torch.float32)
@@ -198,6 +217,9 @@ def train(
                     loss = lsim * l_sim if warm else lsim * l_sim + lrec * l_rec + lam * kl
                     parts = {"kl": kl.item(), "sim": l_sim.item(), "rec": l_rec.item(),
                              "invalid": float((~ok).float().mean())}  # fmt: skip
+                reg = lreg * sum((p**2).sum() for p in trained)
+                loss = loss + reg
+                parts["reg"] = float(reg.item())
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
@@ -211,7 +233,8 @@ def train(
             rows.append(row)
             bar.set_postfix(loss=f"{row['loss']:.4g}", val_kl=f"{row['val_kl']:.4g}")
             model.eval()
-            extra = {"stage": stage, "epoch": epoch + 1, "data": str(data_dir), "pairs": int(n)}
+            extra = {"stage": stage, "epoch": epoch + 1, "data": str(data_dir), "pairs": int(n),
+                     "target_lead": lead}  # fmt: skip
             model.save(weights_path, extra)
             _write_log(log_path, rows)
             blob = {
