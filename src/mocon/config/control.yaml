@@ -53,7 +53,10 @@ samplers:
   cmaes:                  # Liu et al. 2015 / paper: (mu_w, lambda)-CMA-ES per frame and start state
     popsize: 6
     generations: 30
-    sigma0: 0.1           # initial step size, as a fraction of each coordinate's bound width
+    # Initial step size, as a fraction of each coordinate's bound width. Kick, N=200-equivalent K=10,
+    # 10 generations, 3 trials each (stance grounding): 0.02 0/3, 0.05 0/3, 0.1 0/3, 0.2 3/3 (restarts
+    # 1, 9, 0), 0.3 3/3 (8, 1, 5): a narrow start collapses the beam onto one lineage that later falls.
+    sigma0: 0.2
     warm_start: true      # start the next frame's mean at the previous frame's best correction
 
 # Failure handling (supplement, "Success rate"): a frame fails when the best candidate falls or drifts;
