@@ -12,12 +12,16 @@ jump (:data:`PRIOR_HELD_OUT`, the commit that ships ``prior/data/prior.pt``); ju
 both, walk and run only from the motion prior, kick only from the distribution prior. Each case records
 which models saw its clip (``notes['seen_by']``).
 
-Stairs. No DeepMimic clip climbs stairs, and lifting a flat walk onto steps needs the legs re-posed
-(both feet stand on different treads in double support). That is not done yet: the embedded benchmark
-is flat ground only (see the harness report's notes; the stairs scene is future work).
+Stairs (group ``stairs``). No DeepMimic clip climbs stairs (lifting a flat walk onto steps would need
+the legs re-posed: in double support the feet stand on different treads). The stairs case instead
+walks the DeepMimic walk along the top tread of a flight of three 0.15 m steps (:data:`STAIRS`: 0.8 m
+treads climbing along +Y, the walk along +X at y = 2 m, 0.45 m above the floor, the steps' risers beside
+it): the simulator stands on those stairs (:func:`mocon.kinematic.scene.stairs_terrain`, not the plane
+z = 0), the fit's interaction term sees the same boxes as a mesh, and a foot that steps off the tread
+falls 0.15 m. The tracker does not ground such a reference (grounding is for the flat plane).
 
 Sizes: ``ci`` is two 12-frame cases (jump, walk) for the test suite; ``full`` is the whole clips of
-jump, kick, walk and run, each from two azimuths.
+jump, kick, walk and run, each from two azimuths, and the stairs walk from one.
 """
 
 from __future__ import annotations
@@ -38,6 +42,14 @@ NOISE_PX = 2.0
 DROPOUT = 0.05
 PRIOR_HELD_OUT: tuple[str, ...] = ("kick", "jump")
 EVAL_FPS = 30.0
+STAIRS_WALK_Y = 2.0  # m: the stairs walk's mean y, on the middle of the top tread
+
+
+def stairs_scene():
+    """The stairs of the ``stairs`` cases (:class:`mocon.sim.terrain.Stairs`, module text)."""
+    from mocon.kinematic.scene import Stairs
+
+    return Stairs(height=0.15, depth=0.8, count=3, width=3.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
 
 
 @dataclass
@@ -65,58 +77,66 @@ def _coco_of_smpl() -> tuple[int, ...]:
     return TO_COCO
 
 
-def embedded_specs(size: str) -> list[tuple[str, float, int | None]]:
-    """(clip, camera azimuth in degrees, frames or None for the whole clip) of each case."""
+def embedded_specs(size: str) -> list[tuple[str, float, int | None, str]]:
+    """(clip, camera azimuth in degrees, frames or None for the whole clip, group) of each case."""
     if size == "ci":
-        return [("jump", -90.0, 12), ("walk", -30.0, 12)]
+        return [("jump", -90.0, 12, "flat"), ("walk", -30.0, 12, "flat")]
     if size == "full":
-        return [(c, az, None) for c in ("jump", "kick", "walk", "run") for az in (-90.0, -30.0)]
+        flat = [(c, az, None, "flat") for c in ("jump", "kick", "walk", "run") for az in (-90.0, -30.0)]
+        return flat + [("walk", -90.0, None, "stairs")]
     raise MoconError(f"unknown size {size!r}; choose ci or full")
+
+
+def embedded_case(clip: str, azimuth: float, frames: int | None, group: str, seed: int = 0) -> EvalCase:
+    """One embedded case (module docstring): ``group`` ``flat`` or ``stairs``."""
+    from mocon.body import load_body_model
+    from mocon.formats.deepmimic import load_deepmimic
+    from mocon.kinematic.motion_prior import HELD_OUT_CLIPS
+    from mocon.kinematic.scene import stairs_terrain, terrain_height
+    from mocon.kinematic.synthetic import observe, orbit_camera, place_on_ground, pose
+
+    if group not in ("flat", "stairs"):
+        raise MoconError(f"unknown embedded case group {group!r}; choose flat or stairs")
+    body = load_body_model("free")
+    motion = load_deepmimic(clip, fps=EVAL_FPS, body=body)
+    terrain = None
+    if group == "stairs":
+        terrain = stairs_terrain(stairs_scene())
+        offset = (-float(motion.trans[:, 0].mean()), STAIRS_WALK_Y - float(motion.trans[:, 1].mean()))
+        truth = place_on_ground(motion, body, terrain_height(terrain), offset=offset)
+    else:
+        truth = place_on_ground(motion, body)
+    if frames is not None:
+        truth = truth.slice(0, min(frames, truth.num_frames))
+    joints = pose(truth, body).joints.numpy()
+    camera = orbit_camera(joints, azimuth_deg=azimuth)
+    name = f"{clip}/az{int(azimuth)}" + ("/stairs" if group == "stairs" else "")
+    noise_seed = seed + zlib.crc32(name.encode()) % 10_000
+    obs = observe(truth, body, camera, noise_px=NOISE_PX, dropout=DROPOUT, seed=noise_seed)
+    seq = Sequence(
+        name=name,
+        fps=truth.fps,
+        joints=joints,
+        joint_names=JOINT_NAMES,
+        to_smpl=tuple(range(24)),
+        to_coco=_coco_of_smpl(),
+        dataset="embedded",
+        keypoints=obs.keypoints,
+        camera=camera,
+        motion=truth,
+        source=f"deepmimic:{clip}",
+    )
+    models = (("motion prior", HELD_OUT_CLIPS), ("prior", PRIOR_HELD_OUT))
+    seen = [m for m, held in models if clip not in held]
+    notes = {"clip": clip, "azimuth_deg": azimuth, "noise_px": NOISE_PX, "dropout": DROPOUT, "seen_by": seen}
+    if group == "stairs":
+        notes["terrain"] = "3 steps of 0.15 m, walk along the top tread (0.45 m)"
+    return EvalCase(seq, group, terrain=terrain, truth=truth, notes=notes)
 
 
 def embedded_cases(size: str = "ci", seed: int = 0) -> list[EvalCase]:
     """The embedded benchmark's cases (module docstring)."""
-    from mocon.body import load_body_model
-    from mocon.formats.deepmimic import load_deepmimic
-    from mocon.kinematic.motion_prior import HELD_OUT_CLIPS
-    from mocon.kinematic.synthetic import observe, orbit_camera, place_on_ground, pose
-
-    body = load_body_model("free")
-    cases = []
-    for clip, az, frames in embedded_specs(size):
-        truth = place_on_ground(load_deepmimic(clip, fps=EVAL_FPS, body=body), body)
-        if frames is not None:
-            truth = truth.slice(0, min(frames, truth.num_frames))
-        joints = pose(truth, body).joints.numpy()
-        camera = orbit_camera(joints, azimuth_deg=az)
-        name = f"{clip}/az{int(az)}"
-        obs = observe(
-            truth,
-            body,
-            camera,
-            noise_px=NOISE_PX,
-            dropout=DROPOUT,
-            seed=seed + zlib.crc32(name.encode()) % 10_000,
-        )
-        seq = Sequence(
-            name=name,
-            fps=truth.fps,
-            joints=joints,
-            joint_names=JOINT_NAMES,
-            to_smpl=tuple(range(24)),
-            to_coco=_coco_of_smpl(),
-            dataset="embedded",
-            keypoints=obs.keypoints,
-            camera=camera,
-            motion=truth,
-            source=f"deepmimic:{clip}",
-        )
-        seen = [
-            m for m, held in (("motion prior", HELD_OUT_CLIPS), ("prior", PRIOR_HELD_OUT)) if clip not in held
-        ]
-        notes = {"clip": clip, "azimuth_deg": az, "noise_px": NOISE_PX, "dropout": DROPOUT, "seen_by": seen}
-        cases.append(EvalCase(seq, "flat", truth=truth, notes=notes))
-    return cases
+    return [embedded_case(clip, az, frames, group, seed) for clip, az, frames, group in embedded_specs(size)]
 
 
 # ------------------------------------------------------------------------------------ real datasets
