@@ -22,7 +22,9 @@ def eval_(
     methods: Annotated[str, typer.Option(help=METHODS_HELP)] = "all",
     root: Annotated[Path | None, typer.Option(help="Folder of a real benchmark's files.")] = None,
     out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")] = DEFAULT_OUT,
-    size: Annotated[str, typer.Option(help="ci (short cases, small N/K) or full (paper).")] = "ci",
+    size: Annotated[str, typer.Option(
+        help="ci (short cases, small N/K), medium (whole cases, N=200 K=10) or full (paper: N=1000 K=20)."
+    )] = "ci",
     prior: Annotated[Path | None, typer.Option(help="Prior weights (default: the shipped ones).")] = None,
     kl_prior: Annotated[Path | None, typer.Option(help="KL-only prior weights for kl-only.")] = None,
     trials: Annotated[int | None, typer.Option(help="Tracking trials per case (default 1).")] = None,

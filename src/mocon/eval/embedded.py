@@ -20,8 +20,9 @@ it): the simulator stands on those stairs (:func:`mocon.kinematic.scene.stairs_t
 z = 0), the fit's interaction term sees the same boxes as a mesh, and a foot that steps off the tread
 falls 0.15 m. The tracker does not ground such a reference (grounding is for the flat plane).
 
-Sizes: ``ci`` is two 12-frame cases (jump, walk) for the test suite; ``full`` is the whole clips of
-jump, kick, walk and run, each from two azimuths, and the stairs walk from one.
+Sizes: ``ci`` is two 12-frame cases (jump, walk) for the test suite; ``full`` (and ``medium``, which
+differs in the harness's search settings only) is the whole clips of jump, kick, walk and run, each from
+two azimuths, and the stairs walk from one.
 """
 
 from __future__ import annotations
@@ -81,10 +82,10 @@ def embedded_specs(size: str) -> list[tuple[str, float, int | None, str]]:
     """(clip, camera azimuth in degrees, frames or None for the whole clip, group) of each case."""
     if size == "ci":
         return [("jump", -90.0, 12, "flat"), ("walk", -30.0, 12, "flat")]
-    if size == "full":
+    if size in ("full", "medium"):  # the same cases; the harness's sizes differ in search settings
         flat = [(c, az, None, "flat") for c in ("jump", "kick", "walk", "run") for az in (-90.0, -30.0)]
         return flat + [("walk", -90.0, None, "stairs")]
-    raise MoconError(f"unknown size {size!r}; choose ci or full")
+    raise MoconError(f"unknown size {size!r}; choose ci, medium or full")
 
 
 def embedded_case(clip: str, azimuth: float, frames: int | None, group: str, seed: int = 0) -> EvalCase:

@@ -92,6 +92,8 @@ class Size:
 SIZES = {
     "ci": Size(num_samples=32, num_saved=4, fit_iterations_scale=0.1, sdf_resolution=32),
     "full": Size(num_samples=1000, num_saved=20, fit_iterations_scale=1.0, sdf_resolution=256),
+    # the full cases with a fifth of the samples, half the beam and half the fit's iterations
+    "medium": Size(num_samples=200, num_saved=10, fit_iterations_scale=0.5, sdf_resolution=128),
 }
 
 
