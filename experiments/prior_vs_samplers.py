@@ -68,7 +68,7 @@ def one_frame(dyn, sampler, states, refs, bases, n, rng):
     return np.nanmean(best), np.nanmean(mean), float(np.mean(success))
 
 
-def samplers(weights: Path):
+def samplers(weights: Path, scales: list[float] | None = None):
     """The samplers compared; corrections of all of them are relative to the tracker's base target
     (``control.yaml`` target_lead), as the data's ``base`` (the prior shifts by its weights' lead)."""
     out = {
@@ -79,6 +79,8 @@ def samplers(weights: Path):
     }
     if (weights / "prior_kl.pt").is_file():
         out["prior w/o two-branch"] = PriorSampler(weights / "prior_kl.pt")
+    for sc in scales or []:  # other sigma scales of the prior (prior.yaml sampler.sigma_scale)
+        out[f"prior sigma x{sc:g}"] = PriorSampler(weights / "prior_two-branch.pt", sigma_scale=sc)
     return out
 
 
@@ -92,6 +94,7 @@ def main() -> None:
     ap.add_argument("--track-n", type=int, nargs="+", default=[200], help="N per frame (several: a row each)")
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--prior-scales", type=float, nargs="*", default=[], help="part 1: more sigma scales")
     a = ap.parse_args()
     dyn = make_dynamics(nthread=2)
     data = load_dataset(a.data)
@@ -101,7 +104,7 @@ def main() -> None:
           f"dq=0: {np.minimum(data['zero_loss'][: a.pairs], 1e6).mean():.3f}")  # fmt: skip
     print("| sampler | n | best L_sam | mean L_sam | success |\n|---|---|---|---|---|")
     for n in a.n:
-        for name, smp in samplers(a.weights).items():
+        for name, smp in samplers(a.weights, a.prior_scales).items():
             t0 = time.time()
             b, m, s = one_frame(dyn, smp, states, refs, bases, n, np.random.default_rng(a.seed))
             print(

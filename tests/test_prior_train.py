@@ -63,3 +63,17 @@ def test_errors(data_dir, tmp_path):
         train(data_dir, tmp_path, stage="kl", epochs=1, resume=True, settings=SMALL, progress=False)
     with pytest.raises(MoconError, match="unknown stage"):
         train(data_dir, tmp_path, stage="x", progress=False)
+
+
+def test_decoder_warm_up_leaves_the_encoder_weights_alone(data_dir, tmp_path):
+    """During the warm-up only the decoder learns (L_sim); L_reg must not move the frozen encoder
+    (Adam would make a lone decay gradient a full lr-sized step)."""
+    train(data_dir, tmp_path, stage="kl", epochs=1, settings=SMALL, progress=False)
+    kl = Prior.load(tmp_path / "prior_kl.pt")
+    train(data_dir, tmp_path, stage="two-branch", epochs=1, settings=SMALL, progress=False)  # warm-up only
+    tb = Prior.load(tmp_path / "prior_two-branch.pt")
+    enc_kl, enc_tb = dict(kl.encoder.named_parameters()), dict(tb.encoder.named_parameters())
+    for name, p in enc_kl.items():
+        assert np.array_equal(p.detach().numpy(), enc_tb[name].detach().numpy()), name
+    dec_kl, dec_tb = dict(kl.decoder.named_parameters()), dict(tb.decoder.named_parameters())
+    assert any(not np.array_equal(p.detach().numpy(), dec_tb[n].detach().numpy()) for n, p in dec_kl.items())

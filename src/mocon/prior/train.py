@@ -171,7 +171,7 @@ def train(
     bs = int(tc["batch_size"])
     lam, lsim, lrec, wj = (float(tc[k]) for k in ("lambda_kl", "lambda_sim", "lambda_rec", "joint_weight"))
     lreg = float(tc["lambda_reg"])
-    trained = list(params)
+    decoder_params = list(model.decoder.parameters())
     lead = dataset_lead(data_dir) if data is None else float(tc.get("target_lead", 0.0))
     warmup = int(tc.get("decoder_warmup_epochs", 0))
     dyn = make_dynamics(int(tc["nthread"])) if stage == "two-branch" else None
@@ -217,7 +217,10 @@ def train(
                     loss = lsim * l_sim if warm else lsim * l_sim + lrec * l_rec + lam * kl
                     parts = {"kl": kl.item(), "sim": l_sim.item(), "rec": l_rec.item(),
                              "invalid": float((~ok).float().mean())}  # fmt: skip
-                reg = lreg * sum((p**2).sum() for p in trained)
+                # L_reg over the weights this step trains: during the warm-up the encoder gets no task
+                # gradient, and Adam would turn a lone decay gradient into full lr-sized steps
+                frozen = stage != "kl" and epoch < warmup
+                reg = lreg * sum((p**2).sum() for p in (decoder_params if frozen else params))
                 loss = loss + reg
                 parts["reg"] = float(reg.item())
                 opt.zero_grad()
