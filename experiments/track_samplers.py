@@ -65,9 +65,7 @@ def main() -> None:
             print(
                 f"{clip} {name}: success {sum(t.success for t in r.trials)}/{len(r.trials)} "
                 f"frames {f}/{ref.num_frames} restarts {[t.restarts for t in r.trials]} mpjpe {mp:.1f} "
-                f"e_s {es:.2f} skate {skate:.3f} (reference {metrics.foot_skating(ref_j, fps=30.0):.3f}; "
-                f"at 7 cm contact height {metrics.foot_skating(sim_j, 30.0, contact_height=0.07):.3f}, "
-                f"reference {metrics.foot_skating(ref_j, 30.0, contact_height=0.07):.3f}) "
+                f"e_s {es:.2f} skate {skate:.3f} (reference {metrics.foot_skating(ref_j, fps=30.0):.3f}) "
                 f"pen {pen:.1f}mm {secs:.0f}s",
                 flush=True,
             )
