@@ -94,6 +94,7 @@ def main() -> None:
     ap.add_argument("--track-n", type=int, nargs="+", default=[200], help="N per frame (several: a row each)")
     ap.add_argument("--trials", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--only", nargs="*", default=None, help="part 2: only these samplers (names as printed)")
     ap.add_argument("--prior-scales", type=float, nargs="*", default=[], help="part 1: more sigma scales")
     a = ap.parse_args()
     dyn = make_dynamics(nthread=2)
@@ -120,6 +121,8 @@ def main() -> None:
             motion = load_deepmimic(clip, fps=30, body=dyn.body)
             for n in a.track_n:
                 for name, smp in samplers(a.weights).items():
+                    if a.only is not None and name not in a.only:
+                        continue
                     if isinstance(smp, CMAESSampler):  # n rollouts per frame: n / (K popsize) generations
                         smp = make_sampler("cmaes", {"generations": max(1, n // 60)})
                     st = TrackSettings.from_config(num_samples=n, num_saved=10)
