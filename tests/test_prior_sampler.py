@@ -63,7 +63,7 @@ def _mean_loss(dyn, smp, states, ref, n=16, seed=0):
 
 def test_trained_prior_beats_untrained_on_heldout_pairs(dyn, heldout):
     states, ref = heldout
-    trained = PriorSampler()
+    trained = PriorSampler()  # as the tracker samples it (prior.yaml sampler.sigma_scale)
     torch_seed = 0
     import torch
 

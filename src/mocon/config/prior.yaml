@@ -51,6 +51,8 @@ train:
 
 # Use as a sampler of the tracker.
 sampler:
-  # Multiplies the encoder's sigma when drawing corrections. 4: best L_sam of 50-200 draws on the
-  # held-apart kick/jump pairs 1.34/1.29 against 1.40/1.39 at 1 (the KL-fitted CMA-ES stds are narrow).
-  sigma_scale: 4.0
+  # Multiplies the encoder's sigma when drawing corrections. In one frame 4 is best (held-apart kick/jump
+  # pairs, best L_sam of 50 draws: x1 1.45, x2 1.28, x4 1.27, x8 1.30), but whole-clip tracking needs the
+  # exploration (N=200, K=10; experiments/prior_vs_samplers.py and the note of issue 6): at x4 walk 0/5,
+  # kick 0/10, jump 0/10 (falls at frame ~20); x12 2/3, 2/3, 2/3; x20 kick 3/3, jump 3/3; x30 walk 3/3.
+  sigma_scale: 20.0
