@@ -162,3 +162,6 @@ def test_stance_grounding_plants_the_support_foot_and_keeps_flight(dyn):
     np.testing.assert_allclose(tr.ref_states, stance)
     with pytest.raises(MoconError, match="ground_reference"):
         ground_states(dyn, kick, "floor")
+    with pytest.raises(MoconError, match="ground_reference"):
+        TrackSettings.from_config(ground_reference="floor")
+    assert TrackSettings.from_config(ground_reference=True).ground_reference == "clip"  # YAML true

@@ -37,6 +37,7 @@ import numpy as np
 
 from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF, NUM_KEYPOINTS
+from mocon.control.grounding import MODES as GROUND_MODES
 from mocon.control.grounding import ground_states
 from mocon.control.losses import TERMS, Features, loss_sam, loss_terms, weights_from
 from mocon.control.samplers import ReferenceFrame, Sampler
@@ -137,6 +138,11 @@ class TrackSettings:
             raise MoconError(f"target_lead must be a number >= 0 (seconds), got {self.target_lead}")
         if self.restart_back < 1 or self.max_restarts < 0:
             raise MoconError("restart_back must be >= 1 and max_restarts >= 0")
+        self.ground_reference = _ground_mode(self.ground_reference)
+        if self.ground_reference not in GROUND_MODES:
+            raise MoconError(
+                f"ground_reference must be one of {', '.join(GROUND_MODES)}, got {self.ground_reference!r}"
+            )
 
     @property
     def per_state(self) -> int:
@@ -262,7 +268,7 @@ class Tracker:
         if self.settings.ground_reference != "none" and hasattr(self.dyn, "foot_lows"):
             s = self.settings
             self.ref_states, self.ground_shift = ground_states(
-                self.dyn, self.ref_states, _ground_mode(s.ground_reference), s.ground_max_height,
+                self.dyn, self.ref_states, s.ground_reference, s.ground_max_height,
                 s.ground_max_speed, s.sampling_hz,
             )  # fmt: skip
         self.base_targets = lead_targets(self.ref_states, self.settings.target_lead)
