@@ -24,6 +24,8 @@ Only the root height changes: root-relative metrics (MPJPE, PA-MPJPE) of the ref
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from mocon.errors import MoconError
@@ -55,7 +57,12 @@ def stance_shift(
 
 
 def ground_states(
-    dyn, states: np.ndarray, mode: str, max_height: float = 0.08, max_speed: float = 0.6, fps: float = 30.0
+    dyn: Any,
+    states: np.ndarray,
+    mode: str,
+    max_height: float = 0.08,
+    max_speed: float = 0.6,
+    fps: float = 30.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``states`` (T, 114) shifted vertically by ``mode`` (see the module text), and the (T,) shift.
 

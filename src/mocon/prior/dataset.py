@@ -1,14 +1,16 @@
 """Training pairs of the distribution prior and their CMA-ES pseudo ground truth (supplement, "Training
 details" and "CMA-ES").
 
-A pair is (character state ``s_{t-1}``, reference pose ``q~_t``) taken from a mocap clip resampled to the
-sampling rate (30 Hz) and prepared as the tracker prepares a reference: retargeted with the
-foot-preserving leg IK onto the character's body (``load_deepmimic(clip, body=...)``), shifted so the
-feet touch the ground (``control.yaml`` ``ground_reference``). The state of frame ``t-1`` comes from the
-clip by interpolation (slerp of the rows, :meth:`mocon.motion.Motion.resample`; velocities by central
-finite differences, as the tracker's reference, :class:`mocon.control.dynamics.SimDynamics`) plus
-Gaussian noise (``prior.yaml`` ``dataset.noise``) "to simulate the discrepancy of real simulation"; the
-reference is the clip's frame ``t``. For each pair a ``(mu_w, lambda)``-CMA-ES
+A pair is (character state ``s_{t-1}``, reference pose ``q~_t``) taken from a mocap clip resampled to
+the sampling rate (30 Hz): retargeted with the foot-preserving leg IK onto the character's body
+(``load_deepmimic(clip, body=...)``) as the tracker's references are, and shifted once per clip so its
+lowest foot point touches the ground (``ground_reference: clip``, recorded as ``true`` in ``meta.json``
+whenever the tracker grounds at all; the tracker's per-frame ``stance`` grounding is not applied to the
+pairs: it would further lower the frames whose planted foot hovers). The state of frame ``t-1`` comes
+from the clip by interpolation (slerp of the rows, :meth:`mocon.motion.Motion.resample`; velocities by
+central finite differences, as the tracker's reference, :class:`mocon.control.dynamics.SimDynamics`)
+plus Gaussian noise (``prior.yaml`` ``dataset.noise``) "to simulate the discrepancy of real simulation";
+the reference is the clip's frame ``t``. For each pair a ``(mu_w, lambda)``-CMA-ES
 (:class:`mocon.control.samplers.CMAESSampler`, popsize 6, 30 generations) searches the 51-D correction
 ``dq`` minimising ``L_sam`` (:mod:`mocon.control.losses`, weights of ``control.yaml``) of the state
 simulated for one frame from ``s_{t-1}`` under the target ``base_t (+) dq`` against the reference state
@@ -16,8 +18,7 @@ at ``t``, where ``base_t = R(q~_t) exp(lead w~_t)`` is the tracker's base target
 (:func:`mocon.control.tracker.lead_targets`, ``control.yaml`` ``target_lead``; the lead used is stored
 in ``meta.json`` and in the trained weights, so a tracker with another lead can shift the corrections).
 Its final mean and per-coordinate std are the pseudo ground-truth distribution ``D(mu, sigma)`` of Eq. 5
-(std floored at ``dataset.min_std``; coordinates
-with a zero-width bound get mean 0 and that floor).
+(std floored at ``dataset.min_std``; coordinates with a zero-width bound get mean 0 and that floor).
 
 Output: ``DIR/meta.json`` (clips, pairs, seed, settings) and ``DIR/shard_XXXXX.npz``, each holding
 ``shard_size`` pairs: ``state`` (P, 114) noisy start states, ``ref_state`` (P, 114), ``base`` (P, 51)
@@ -155,8 +156,9 @@ def cmaes_pseudo_gt(
 
 # ------------------------------------------------------------------------------------ pairs
 def clip_states(dyn: Any, clip: str, fps: float, ground: bool = True) -> np.ndarray:
-    """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``, as the
-    tracker prepares them: foot-preserving retarget onto its body, feet on the ground with ``ground``."""
+    """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``:
+    foot-preserving retarget onto its body and, with ``ground``, one shift that puts the clip's lowest
+    foot point on the ground (the tracker's ``clip`` grounding)."""
     from mocon.formats.deepmimic import load_deepmimic
 
     states = dyn.reference_states(load_deepmimic(clip, fps=fps, body=dyn.body))
