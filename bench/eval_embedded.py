@@ -5,7 +5,8 @@ clips (jump, kick, walk, run, two camera azimuths each), N=1000, K=20, the fit's
 
 Resumable: a rerun with the same folder skips the (case, method) results already there. Prints the
 Markdown table and ends with a line of name=value headline figures (mm, share, seconds per frame).
-Expect hours on 2 cores (CMA-ES simulates ~3600 candidates per frame).
+Measured: ~20 min on 2 busy cores for the 8 methods without CMA-ES; CMA-ES (~3600 candidates per
+frame) adds several minutes per case.
 """
 
 from __future__ import annotations
