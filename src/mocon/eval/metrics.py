@@ -110,6 +110,13 @@ def foot_heights(
     return foot[..., 2] - ground(foot[..., 0], foot[..., 1])
 
 
+def standing_heights(height: np.ndarray) -> np.ndarray:
+    """(F,) each foot's standing height from its (T, F) heights above the ground: the lowest over the
+    sequence, clipped to ``[0, foot_sole_offset_max]`` (``config/eval.yaml``)."""
+    lowest = height.min(axis=0) if height.size else np.zeros(height.shape[1])
+    return np.clip(lowest, 0.0, config.load("eval")["foot_sole_offset_max"])
+
+
 def foot_contacts(
     joints: np.ndarray,
     feet: Sequence[int] = FEET,
@@ -127,12 +134,10 @@ def foot_contacts(
     (a foot that goes below the ground counts from the ground; one that never comes lower than the
     cap is never down), i.e. the sequence's own standing height of that foot.
     """
-    cfg = config.load("eval")
-    h = cfg["foot_contact_height"] if contact_height is None else contact_height
+    h = config.load("eval")["foot_contact_height"] if contact_height is None else contact_height
     height = foot_heights(joints, feet, ground)
     if sole_offset is None:
-        lowest = height.min(axis=0) if height.size else np.zeros(height.shape[1])
-        offset = np.clip(lowest, 0.0, cfg["foot_sole_offset_max"])
+        offset = standing_heights(height)
     else:
         offset = np.broadcast_to(np.asarray(sole_offset, dtype=np.float64), height.shape[1:])
     return (height - offset) < h

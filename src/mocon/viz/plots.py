@@ -29,7 +29,7 @@ from matplotlib.figure import Figure
 from mocon import config
 from mocon.body.skeleton import FEET
 from mocon.errors import MoconError
-from mocon.eval.metrics import GroundHeight, flat_ground, foot_contacts, foot_heights
+from mocon.eval.metrics import GroundHeight, flat_ground, foot_contacts, foot_heights, standing_heights
 from mocon.fileio import atomic_path
 from mocon.motion import Motion
 
@@ -104,9 +104,8 @@ def plot_foot_height(
         c = _colour(name, i)
         ax.plot(t, z[:, 0], color=c, lw=1.4, label=f"{name}, left")
         ax.plot(t, z[:, 1], color=c, lw=1.4, ls="--", label=f"{name}, right")
-        if z.size:
-            for f, ls in ((0, ":"), (1, "-.")):
-                ax.axhline(max(z[:, f].min(), 0.0) + h * 100.0, color=c, lw=0.6, ls=ls)
+        for f, ls in ((0, ":"), (1, "-.")):
+            ax.axhline((standing_heights(z / 100.0)[f] + h) * 100.0, color=c, lw=0.6, ls=ls)
     ax.axhline(0.0, color="#888888", lw=0.8)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("foot height (cm)")
