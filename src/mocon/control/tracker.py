@@ -115,9 +115,9 @@ class TrackSettings:
             max_restarts=int(c["max_restarts"]),
             sampling_hz=float(c["sampling_hz"]),
             target_lead=float(c.get("target_lead", 0.0)),
-            ground_reference=_ground_mode(c.get("ground_reference", "none")),
-            ground_max_height=float(c.get("grounding", {}).get("max_height", 0.08)),
-            ground_max_speed=float(c.get("grounding", {}).get("max_speed", 0.6)),
+            ground_reference=c["ground_reference"],  # validate() turns YAML true/false into a mode
+            ground_max_height=float(c["grounding"]["max_height"]),
+            ground_max_speed=float(c["grounding"]["max_speed"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
         )
         for k, v in overrides.items():
@@ -265,7 +265,7 @@ class Tracker:
         if not np.isfinite(self.ref_states).all():
             raise MoconError(f"{motion.source}: the reference gives non-finite character states")
         self.ground_shift = np.zeros(self.ref.num_frames)  # (T,) m, added to the reference root height
-        if self.settings.ground_reference != "none" and hasattr(self.dyn, "foot_lows"):
+        if hasattr(self.dyn, "foot_lows"):  # a backend that can tell where its feet are
             s = self.settings
             self.ref_states, self.ground_shift = ground_states(
                 self.dyn, self.ref_states, s.ground_reference, s.ground_max_height,

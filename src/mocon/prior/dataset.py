@@ -159,14 +159,11 @@ def clip_states(dyn: Any, clip: str, fps: float, ground: bool = True) -> np.ndar
     """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``:
     foot-preserving retarget onto its body and, with ``ground``, one shift that puts the clip's lowest
     foot point on the ground (the tracker's ``clip`` grounding)."""
+    from mocon.control.grounding import ground_states
     from mocon.formats.deepmimic import load_deepmimic
 
     states = dyn.reference_states(load_deepmimic(clip, fps=fps, body=dyn.body))
-    off = dyn.ground_offset(states) if ground else None
-    if off is not None:
-        states = states.copy()
-        states[:, 2] -= off
-    return states
+    return ground_states(dyn, states, "clip" if ground else "none", fps=fps)[0]
 
 
 def clip_lengths(clips: Sequence[str], fps: float) -> list[int]:
