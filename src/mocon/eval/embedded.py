@@ -33,7 +33,6 @@ from typing import Any
 
 import numpy as np
 
-from mocon.body.skeleton import JOINT_NAMES
 from mocon.errors import MoconError
 from mocon.eval.datasets.common import Sequence
 from mocon.kinematic.camera import Camera
@@ -72,12 +71,6 @@ class EvalCase:
         return self.sequence.name
 
 
-def _coco_of_smpl() -> tuple[int, ...]:
-    from mocon.eval.datasets.amass import TO_COCO
-
-    return TO_COCO
-
-
 def embedded_specs(size: str) -> list[tuple[str, float, int | None, str]]:
     """(clip, camera azimuth in degrees, frames or None for the whole clip, group) of each case."""
     if size == "ci":
@@ -91,6 +84,7 @@ def embedded_specs(size: str) -> list[tuple[str, float, int | None, str]]:
 def embedded_case(clip: str, azimuth: float, frames: int | None, group: str, seed: int = 0) -> EvalCase:
     """One embedded case (module docstring): ``group`` ``flat`` or ``stairs``."""
     from mocon.body import load_body_model
+    from mocon.eval.datasets.amass import smpl_sequence
     from mocon.formats.deepmimic import load_deepmimic
     from mocon.kinematic.motion_prior import HELD_OUT_CLIPS
     from mocon.kinematic.scene import stairs_terrain, terrain_height
@@ -114,18 +108,8 @@ def embedded_case(clip: str, azimuth: float, frames: int | None, group: str, see
     name = f"{clip}/az{int(azimuth)}" + ("/stairs" if group == "stairs" else "")
     noise_seed = seed + zlib.crc32(name.encode()) % 10_000
     obs = observe(truth, body, camera, noise_px=NOISE_PX, dropout=DROPOUT, seed=noise_seed)
-    seq = Sequence(
-        name=name,
-        fps=truth.fps,
-        joints=joints,
-        joint_names=JOINT_NAMES,
-        to_smpl=tuple(range(24)),
-        to_coco=_coco_of_smpl(),
-        dataset="embedded",
-        keypoints=obs.keypoints,
-        camera=camera,
-        motion=truth,
-        source=f"deepmimic:{clip}",
+    seq = smpl_sequence(
+        name, truth, joints, "embedded", f"deepmimic:{clip}", keypoints=obs.keypoints, camera=camera
     )
     models = (("motion prior", HELD_OUT_CLIPS), ("prior", PRIOR_HELD_OUT))
     seen = [m for m, held in models if clip not in held]

@@ -36,6 +36,17 @@ _COCO_OF_SMPL = {1: 11, 2: 12, 4: 13, 5: 14, 7: 15, 8: 16, 16: 5, 17: 6, 18: 7, 
 TO_COCO = tuple(_COCO_OF_SMPL.get(j, -1) for j in range(24))
 
 
+def smpl_sequence(
+    name: str, motion: Motion, joints: np.ndarray, dataset: str, source: str, **extra: object
+) -> Sequence:
+    """A :class:`Sequence` whose ground truth is the 24 SMPL joints ``joints`` (T, 24, 3) of the
+    body-model ``motion`` (AMASS, the embedded benchmark); ``extra`` (keypoints, camera, ...) as is."""
+    return Sequence(
+        name=name, fps=motion.fps, joints=joints, joint_names=SMPL_NAMES, to_smpl=tuple(range(24)),
+        to_coco=TO_COCO, dataset=dataset, motion=motion, source=source, **extra,
+    )  # fmt: skip
+
+
 def load_amass(
     root: str | os.PathLike[str],
     sequences: Seq[str] | None = None,
@@ -79,17 +90,7 @@ def _iter_amass(
                 f"{path}: AMASS ground-truth joints come from the body model; pass body= (SMPL-H via smplx)"
             )
         name = str(path.relative_to(root).with_suffix("")).replace(os.sep, "/")
-        seq = Sequence(
-            name=name,
-            fps=motion.fps,
-            joints=joints,
-            joint_names=SMPL_NAMES,
-            to_smpl=tuple(range(24)),
-            to_coco=TO_COCO,
-            dataset="amass",
-            motion=motion,
-            source=str(path),
-        )
+        seq = smpl_sequence(name, motion, joints, "amass", str(path))
         yield seq.resample(fps) if fps else seq
 
 
