@@ -1,4 +1,5 @@
 import copy
+import re
 
 import mujoco
 import numpy as np
@@ -11,9 +12,11 @@ from mocon.cli import main
 from mocon.sim import Simulator, compile_model
 
 
-def _config(**mujoco_overrides):
+def _config(inertia=None, **mujoco_overrides):
     conf = copy.deepcopy(character_config())
     conf["mujoco"].update(mujoco_overrides)
+    if inertia is not None:
+        conf["inertia"] = inertia
     return conf
 
 
@@ -81,10 +84,29 @@ def _max_speed_in_free_fall(ch, trials=(0, 1)) -> float:
     return worst
 
 
-def test_armature_is_needed_at_240hz(body):
-    """The paper's gains on its 0.001 kg m^2 links diverge at 240 Hz; joint armature 0.01 fixes it."""
-    assert _max_speed_in_free_fall(build_character(body, config=_config(armature=0.0))) == np.inf
-    assert _max_speed_in_free_fall(build_character(body, config=_config(armature=0.01))) < 60.0
+def test_link_inertia_is_the_shapes_as_mujoco_computes_it(body, char):
+    """The builder's analytic box / sphere / capsule inertia equals MuJoCo's ``inertiafromgeom`` for
+    the same geometry and mass (what PyBullet's loadURDF does with the paper's placeholder 0.001)."""
+    xml = char.mjcf().replace('autolimits="true"/>', 'autolimits="true" inertiafromgeom="true"/>')
+    for link in char.links:
+        xml = xml.replace(f'<geom name="{link.name}" ', f'<geom name="{link.name}" mass="{link.mass}" ')
+    xml = re.sub(r"\s*<inertial [^>]*/>", "", xml)
+    from_geom = mujoco.MjModel.from_xml_string(xml)
+    ours = compile_model(char)
+    assert {link.geom for link in char.links} == {"box", "sphere", "capsule"}
+    np.testing.assert_allclose(np.sort(ours.body_inertia, 1), np.sort(from_geom.body_inertia, 1), atol=1e-9)
+    assert ours.body_inertia[1:].max() > 0.05  # a 5 kg thigh, not 0.001
+    # a number in the config is the placeholder diagonal on every link
+    flat = compile_model(build_character(body, config=_config(inertia=0.001)))
+    np.testing.assert_allclose(flat.body_inertia[1:], 0.001)
+
+
+def test_placeholder_inertia_diverges_at_240hz_shape_inertia_does_not(body):
+    """The paper's gains on 0.001 kg m^2 links diverge at 240 Hz without joint armature; with the
+    shapes' inertia they do not, and armature 0.01 tames the placeholder."""
+    assert _max_speed_in_free_fall(build_character(body, config=_config(0.001, armature=0.0))) == np.inf
+    assert _max_speed_in_free_fall(build_character(body, config=_config(0.001, armature=0.01))) < 60.0
+    assert _max_speed_in_free_fall(build_character(body, config=_config("shape", armature=0.0))) < 60.0
 
 
 def test_cli_writes_a_loadable_model(tmp_path, capsys):

@@ -8,6 +8,7 @@ from mocon.control.samplers import (
     UniformSampler,
     correction_bounds,
     make_sampler,
+    sampling_widths,
 )
 from mocon.errors import MoconError
 
@@ -27,25 +28,41 @@ def test_bounds_follow_the_supplement_table():
         correction_bounds({})
 
 
+def test_widths_are_the_public_samcon_legs_and_upper_back():
+    w = sampling_widths()
+    assert w.shape == (51,) and (w >= 0).all()
+    np.testing.assert_allclose(w[:9], [0.8, 0.2, 0.6, 0.2, 0.0, 0.0, 0.6, 0.4, 0.2])  # left hip, knee, ankle
+    with pytest.raises(MoconError, match="left_hip"):
+        sampling_widths({})
+    with pytest.raises(MoconError, match=">= 0"):
+        sampling_widths({"left_hip": [-0.1, 0, 0]})
+
+
 @pytest.mark.parametrize("cls", [UniformSampler, GaussianSampler])
-def test_box_samplers_stay_within_bounds(cls):
+def test_width_samplers_are_symmetric_and_stay_within_bounds(cls):
     lo, hi = correction_bounds()
+    w = sampling_widths()
     s = cls(scale=1.0 if cls is UniformSampler else 2.0)
-    x = s.propose(np.zeros((3, 114)), _ref(), 400, np.random.default_rng(0))
-    assert x.shape == (3, 400, 51)
+    x = s.propose(np.zeros((3, 2000)), _ref(), 2000, np.random.default_rng(0))
+    assert x.shape == (3, 2000, 51)
     assert (x >= lo - 1e-12).all() and (x <= hi + 1e-12).all()
-    free = hi > lo
-    # uniform fills the box: extremes close to the bounds on free coordinates
-    if cls is UniformSampler:
-        assert np.all(x.min(axis=(0, 1))[free] < lo[free] * 0.95)
+    assert (x[..., w == 0] == 0).all()  # joints without a width are not sampled
+    # zero mean where the bounds do not clip: no systematic bend (the old bound-scaled box bent the
+    # knees by +0.32 rad on average)
+    inside = (lo <= -3 * s.spread) & (hi >= 3 * s.spread)
+    assert inside.sum() > 5 and np.abs(x.mean(axis=(0, 1))[inside]).max() < 0.03
+    if cls is UniformSampler:  # fills [-w, w] where the bounds allow it
+        free = (w > 0) & (lo <= -w) & (hi >= w)
+        np.testing.assert_allclose(x.min(axis=(0, 1))[free], -w[free], rtol=0.02)
+        np.testing.assert_allclose(x.max(axis=(0, 1))[free], w[free], rtol=0.02)
     r = s.redraw(np.array([0, 2]), np.random.default_rng(1))
     assert r.shape == (2, 51) and (r >= lo - 1e-12).all() and (r <= hi + 1e-12).all()
 
 
 def test_uniform_scale_shrinks_the_box():
-    lo, hi = correction_bounds()
+    w = sampling_widths()
     x = UniformSampler(scale=0.1).propose(np.zeros((1, 114)), _ref(), 200, np.random.default_rng(0))
-    assert (x >= 0.1 * lo - 1e-12).all() and (x <= 0.1 * hi + 1e-12).all()
+    assert (np.abs(x) <= 0.1 * w + 1e-12).all()
 
 
 def _run_cmaes(s, target, k, rng, invalid=True):
@@ -91,6 +108,12 @@ def test_cmaes_improves_the_paper_objective_dimension():
     s.propose(np.zeros((2, 114)), ref, 0, rng)
     for i, es in enumerate(s._es):
         np.testing.assert_allclose(s._embed(np.asarray(es.x0)), prev[i], atol=0.01)
+
+
+def test_cmaes_spread_from_the_widths_searches_only_sampled_joints():
+    s = CMAESSampler(popsize=6, generations=2, sigma0=0.5, stds=sampling_widths())
+    x = s.propose(np.zeros((2, 114)), _ref(0), 0, np.random.default_rng(0))
+    assert (x[..., sampling_widths() == 0] == 0).all() and np.abs(x).max() > 0.05
 
 
 def test_make_sampler_reads_config_and_rejects_unknown():

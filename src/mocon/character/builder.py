@@ -19,8 +19,12 @@ Links. For SMPL joint ``j`` the link is the flesh box ``link_boxes(shape)`` give
 box is united with the foot's, the wrist's with the hand's). The geometry type comes from the
 paper's table (``config/character.yaml``): ``box`` = that box; ``sphere`` of radius the median half
 extent, at the box centre; ``capsule`` along the box's longest axis, radius the mean of the two other
-half extents, ending at the box faces. Masses, Kp, Kd, force limits and the (diagonal) inertias are
-the table's, the centre of mass at the box centre; the total is 53.5 kg for every shape.
+half extents, ending at the box faces. Masses, Kp, Kd and force limits are the table's, the centre of
+mass at the box centre; the total is 53.5 kg for every shape. The inertia is that of the link's shape
+with the table's mass (:func:`shape_inertia`; ``inertia: shape``): the table's 0.001 kg m^2 entries are
+a URDF placeholder that PyBullet's ``loadURDF`` replaces by the collision shape's inertia unless told
+otherwise, so the paper's character had the inertia of its shapes (a number for ``inertia`` gives every
+link that diagonal instead).
 
 Joint limits. The table "limitations of joint rotations for CMA-ES" bounds the *correction* added to a
 reference pose by the sampler, not the joint itself (a reference knee at 1.2 rad plus a correction of
@@ -88,7 +92,7 @@ class Link:
     box_center: np.ndarray  # (3,) flesh box centre relative to the body origin
     box_half: np.ndarray  # (3,) flesh box half extents
     mass: float
-    inertia: np.ndarray  # (3,) diagonal inertia at the box centre
+    inertia: np.ndarray  # (3,) diagonal inertia at the box centre (canonical axes)
     kp: float | None
     kd: float | None
     force_limit: float | None
@@ -104,15 +108,10 @@ class Link:
             return f'type="box" pos="{_v(c)}" size="{_v(h)}"'
         if self.geom == "sphere":
             return f'type="sphere" pos="{_v(c)}" size="{_f(float(np.median(h)))}"'
-        if self.geom == "capsule":
-            axis = int(np.argmax(h))
-            others = [h[k] for k in range(3) if k != axis]
-            r = float(min(np.mean(others), h[axis]))
-            half_len = max(float(h[axis]) - r, 1e-4)
-            d = np.zeros(3)
-            d[axis] = half_len
-            return f'type="capsule" fromto="{_v(c - d)} {_v(c + d)}" size="{_f(r)}"'
-        raise MoconError(f"character config: joint {self.joint!r} has unknown geometry {self.geom!r}")
+        axis, r, half_len = _capsule(h)
+        d = np.zeros(3)
+        d[axis] = half_len
+        return f'type="capsule" fromto="{_v(c - d)} {_v(c + d)}" size="{_f(r)}"'
 
     def lowest_canonical_y(self, origin: np.ndarray) -> float:
         """Lowest canonical-Y point of the geometry when the body origin is at ``origin`` (rest pose)."""
@@ -121,10 +120,49 @@ class Link:
             return float(c[1] - h[1])
         if self.geom == "sphere":
             return float(c[1] - np.median(h))
-        axis = int(np.argmax(h))
-        r = float(min(np.mean([h[k] for k in range(3) if k != axis]), h[axis]))
-        reach = max(float(h[axis]) - r, 1e-4) if axis == 1 else 0.0
-        return float(c[1] - reach - r)
+        axis, r, half_len = _capsule(h)
+        return float(c[1] - (half_len if axis == 1 else 0.0) - r)
+
+
+GEOMETRIES = ("box", "sphere", "capsule")
+
+
+def _capsule(half: np.ndarray) -> tuple[int, float, float]:
+    """(axis, radius, half length of the cylinder) of the capsule fitted in a box of half extents
+    ``half``: along the longest axis, radius the mean of the two other half extents, ending at the faces."""
+    axis = int(np.argmax(half))
+    r = float(min(np.mean([half[k] for k in range(3) if k != axis]), half[axis]))
+    return axis, r, max(float(half[axis]) - r, 1e-4)
+
+
+def shape_inertia(geom: str, half: np.ndarray, mass: float) -> np.ndarray:
+    """(3,) principal inertia (kg m^2, about the centre, canonical axes) of a solid of uniform density.
+
+    box of half extents ``(a, b, c)``: ``I_x = m (b^2 + c^2) / 3`` (and cyclic); sphere of radius
+    ``r`` (the median half extent): ``I = 2 m r^2 / 5``; capsule of radius ``r`` and cylinder half
+    length ``h`` (:func:`_capsule`), mass split by volume between the cylinder ``m_c`` and the two
+    hemispheres ``m_s``: ``I_axis = m_c r^2 / 2 + 2 m_s r^2 / 5``,
+    ``I_perp = m_c (r^2 / 4 + h^2 / 3) + m_s (2 r^2 / 5 + h^2 + 3 h r / 4)``.
+    This is what PyBullet's ``loadURDF`` and MuJoCo's ``inertiafromgeom`` compute from a collision
+    shape, so it is the inertia the paper's character had (its table's 0.001 is a URDF placeholder
+    that PyBullet replaces).
+    """
+    h = np.asarray(half, dtype=np.float64)
+    if geom == "box":
+        sq = h**2
+        return mass / 3.0 * np.array([sq[1] + sq[2], sq[0] + sq[2], sq[0] + sq[1]])
+    if geom == "sphere":
+        return np.full(3, 0.4 * mass * float(np.median(h)) ** 2)
+    if geom == "capsule":
+        axis, r, hl = _capsule(h)
+        v_cyl, v_sph = np.pi * r**2 * 2 * hl, 4.0 / 3.0 * np.pi * r**3
+        mc, ms = mass * v_cyl / (v_cyl + v_sph), mass * v_sph / (v_cyl + v_sph)
+        along = mc * r**2 / 2 + ms * 0.4 * r**2
+        perp = mc * (r**2 / 4 + hl**2 / 3) + ms * (0.4 * r**2 + hl**2 + 0.75 * hl * r)
+        out = np.full(3, perp)
+        out[axis] = along
+        return out
+    raise MoconError(f"character config: unknown geometry {geom!r}; expected one of {', '.join(GEOMETRIES)}")
 
 
 @dataclass(frozen=True)
@@ -221,23 +259,29 @@ def character_from_arrays(
     box_h = np.maximum((box_hi - box_lo) / 2, 1e-3)
 
     tables = conf["joints"]
-    inertia = float(conf["inertia_diagonal"])
+    inertia_mode = conf["inertia"]
+    if inertia_mode != "shape" and not (isinstance(inertia_mode, (int, float)) and inertia_mode > 0):
+        raise MoconError(f"character config: 'inertia' must be 'shape' or a positive number, got {inertia_mode!r}")
 
     def make(smpl: int, joint: str, kind: str) -> Link:
         row = tables[joint]
         parent = PARENTS[smpl] if smpl else -1
         offset = rest[smpl] - rest[parent] if parent >= 0 else np.zeros(3)
+        geom, mass = str(row["geometry"]), float(row["mass"])
+        inertia = (
+            shape_inertia(geom, box_h[smpl], mass) if inertia_mode == "shape" else np.full(3, float(inertia_mode))
+        )
         return Link(
             smpl=smpl,
             parent=parent,
             joint=joint,
             kind=kind,
             offset=offset,
-            geom=str(row["geometry"]),
+            geom=geom,
             box_center=box_c[smpl],
             box_half=box_h[smpl],
-            mass=float(row["mass"]),
-            inertia=np.full(3, inertia),
+            mass=mass,
+            inertia=inertia,
             kp=None if row["kp"] is None else float(row["kp"]),
             kd=None if row["kd"] is None else float(row["kd"]),
             force_limit=None if row["force_limit"] is None else float(row["force_limit"]),
@@ -324,7 +368,8 @@ def _mjcf(ch: Character, terrain: Any, name: str) -> str:
         '  <compiler angle="radian" autolimits="true"/>',
         f'  <option timestep="{_f(dt)}" gravity="0 0 {_f(-float(props["gravity"]))}" '
         f'integrator="{mj["integrator"]}" jacobian="{mj["jacobian"]}" solver="{mj["solver"]}" '
-        f'iterations="{int(mj["iterations"])}" ls_iterations="{int(mj["ls_iterations"])}"/>',
+        f'iterations="{int(mj["iterations"])}" ls_iterations="{int(mj["ls_iterations"])}" '
+        f'cone="{mj["cone"]}" impratio="{_f(float(mj["impratio"]))}"/>',
         "  <default>",
         '    <default class="character">',
         f'      <geom contype="{CHAR_CONTYPE}" conaffinity="{CHAR_CONAFFINITY}" condim="{int(mj["condim"])}" '

@@ -1,16 +1,61 @@
-"""Tuning kept as data: the paper's tables and the defaults of every stage, as YAML files."""
+"""Tuning kept as data: the paper's tables and the defaults of every stage, as YAML files.
+
+``MOCON_CONFIG=overlay.yaml`` merges a user's overlay over the shipped files: a mapping from a config
+name to the values that replace the shipped ones (nested mappings merge key by key, anything else
+replaces), e.g. ``{control: {samplers: {uniform: {scale: 0.5}}}}``. Unknown names or keys are an error.
+"""
 
 from __future__ import annotations
 
+import os
 from functools import cache
 from importlib import resources
+from pathlib import Path
 from typing import Any
 
 import yaml
 
+from mocon.errors import MoconError
+
+OVERLAY_ENV = "MOCON_CONFIG"
+
+
+def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        if key not in base:
+            raise MoconError(f"{where}: unknown key {key!r} (known: {', '.join(map(str, base))})")
+        if isinstance(base[key], dict) and isinstance(value, dict):
+            out[key] = _merge(base[key], value, f"{where}.{key}")
+        else:
+            out[key] = value
+    return out
+
+
+@cache
+def _overlay() -> dict[str, Any]:
+    path = os.environ.get(OVERLAY_ENV)
+    if not path:
+        return {}
+    try:
+        data = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as e:
+        raise MoconError(f"{OVERLAY_ENV}={path}: cannot read the config overlay ({e})") from e
+    if not isinstance(data, dict):
+        raise MoconError(f"{OVERLAY_ENV}={path}: expected a mapping of config names, got {type(data).__name__}")
+    return data
+
 
 @cache
 def load(name: str) -> dict[str, Any]:
-    """The parsed ``config/<name>.yaml`` shipped with the package (cached; do not mutate)."""
+    """The parsed ``config/<name>.yaml`` shipped with the package, with the ``MOCON_CONFIG`` overlay's
+    ``name`` section merged over it (cached; do not mutate)."""
     text = resources.files("mocon.config").joinpath(f"{name}.yaml").read_text()
-    return yaml.safe_load(text)
+    data = yaml.safe_load(text)
+    over = _overlay()
+    unknown = set(over) - {p.name[:-5] for p in resources.files("mocon.config").iterdir() if p.name.endswith(".yaml")}
+    if unknown:
+        raise MoconError(f"{OVERLAY_ENV}: unknown config name(s) {', '.join(sorted(unknown))}")
+    if name in over:
+        data = _merge(data, over[name], f"{OVERLAY_ENV} {name}")
+    return data

@@ -1,6 +1,9 @@
 # The physical character, from the supplement of Neural MoCon (CVPR 2022).
 # Table "Control parameters and joint information": per joint type, geometry, link mass (kg),
-# PD gains Kp, Kd and force (torque) limit; inertia coefficients are 0.001 on the diagonal.
+# PD gains Kp, Kd and force (torque) limit; its inertia coefficients (0.001 on the diagonal) are a URDF
+# placeholder: PyBullet's loadURDF recomputes each link's inertia from its collision shape unless
+# URDF_USE_INERTIA_FROM_FILE is passed (pybullet 3.2.7: a 5 kg 0.17 x 0.43 x 0.19 m box reports
+# (0.092, 0.027, 0.089) kg m^2 by default), and the public SamCon code with this table loads without it.
 # Table "Properties of the physical character and the physics simulator".
 # Table "The limitations of joint rotations for CMA-ES" (radians, per axis -x +x -y +y -z +z).
 properties:
@@ -38,7 +41,9 @@ joints:
   left_ankle:    {type: revolute, geometry: box,     mass: 1.0, kp: 300, kd: 30, force_limit: 100}
   right_ankle:   {type: revolute, geometry: box,     mass: 1.0, kp: 300, kd: 30, force_limit: 100}
 
-inertia_diagonal: 0.001
+# Link inertia: "shape" = the solid link shape with the table's mass (mocon.character.builder.shape_inertia),
+# what the paper's PyBullet character had; a number = that diagonal on every link (0.001: the placeholder).
+inertia: shape
 
 # Correction bounds for sampling (CMA-ES), radians: [-x, +x, -y, +y, -z, +z] in the joint's frame.
 bounds:
@@ -79,6 +84,8 @@ mujoco:
   solref: [0.02, 1.0]
   solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
   condim: 6                 # sliding + torsional + rolling friction
+  cone: pyramidal           # friction cone: pyramidal | elliptic
+  impratio: 1.0             # friction-to-normal impedance ratio (> 1: harder friction, less creep)
   torsional_friction: 0.0   # PyBullet's default spinning friction
   # Feet: a foot is in contact when its touch sensor (a box 1 cm larger than the foot) reads force.
   touch_margin: 0.01

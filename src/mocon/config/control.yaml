@@ -44,11 +44,33 @@ weights:
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").
+default_sampler: cmaes    # what `mocon track` and `mocon demo` use (`mocon capture`: the neural prior)
 samplers:
-  uniform:                # Liu et al. 2010: uniform in a box; the box is the bounds scaled by `scale`
+  # Per-joint half widths w (rad, joint axes x y z; symmetric about zero, 0 = not sampled) of the
+  # sampling distributions, after the public SamCon implementation by a co-author of the paper
+  # (liangpan99/SamCon, samcon/cfg/walk.yml): the legs and the upper back only.
+  widths:
+    left_hip:       [0.8, 0.2, 0.6]
+    left_knee:      [0.2, 0.0, 0.0]
+    left_ankle:     [0.6, 0.4, 0.2]
+    right_hip:      [0.8, 0.2, 0.6]
+    right_knee:     [0.2, 0.0, 0.0]
+    right_ankle:    [0.6, 0.4, 0.2]
+    lower_back:     [0.0, 0.0, 0.0]
+    upper_back:     [0.1, 0.1, 0.1]
+    chest:          [0.0, 0.0, 0.0]
+    lower_neck:     [0.0, 0.0, 0.0]
+    upper_neck:     [0.0, 0.0, 0.0]
+    left_clavicle:  [0.0, 0.0, 0.0]
+    left_shoulder:  [0.0, 0.0, 0.0]
+    left_elbow:     [0.0, 0.0, 0.0]
+    right_clavicle: [0.0, 0.0, 0.0]
+    right_shoulder: [0.0, 0.0, 0.0]
+    right_elbow:    [0.0, 0.0, 0.0]
+  uniform:                # Liu et al. 2010: dq ~ U(-scale w, scale w), clipped to the bounds
+    scale: 1.0
+  gaussian:               # fixed Gaussian, sigma = scale * w, clipped to the bounds
     scale: 0.5
-  gaussian:               # fixed Gaussian, sigma = scale * half bound width, clipped to the bounds
-    scale: 0.1
     follow: true          # centred on the correction that produced the start state (random walk)
   cmaes:                  # Liu et al. 2015 / paper: (mu_w, lambda)-CMA-ES per frame and start state
     popsize: 6
@@ -57,6 +79,7 @@ samplers:
     # 10 generations, 3 trials each (stance grounding): 0.02 0/3, 0.05 0/3, 0.1 0/3, 0.2 3/3 (restarts
     # 1, 9, 0), 0.3 3/3 (8, 1, 5): a narrow start collapses the beam onto one lineage that later falls.
     sigma0: 0.2
+    spread: bounds        # initial per-coordinate std sigma0 * (bound width | widths above)
     warm_start: true      # start the next frame's mean at the previous frame's best correction
 
 # Failure handling (supplement, "Success rate"): a frame fails when the best candidate falls or drifts;

@@ -77,6 +77,24 @@ def correction_bounds(table: dict[str, Any] | None = None) -> tuple[np.ndarray, 
     return lo, hi
 
 
+def sampling_widths(table: dict[str, Any] | None = None) -> np.ndarray:
+    """(51,) per-coordinate half widths ``w`` (rad) of the sampling distributions, MOVABLE_JOINTS order,
+    from ``control.yaml`` (``samplers.widths``: per joint ``[x, y, z]``, symmetric about zero; 0 = the
+    coordinate is not sampled)."""
+    table = config.load("control")["samplers"]["widths"] if table is None else table
+    w = np.zeros(NUM_ACTUATED_DOF)
+    for i, joint in enumerate(MOVABLE_JOINTS):
+        if joint.name not in table:
+            raise MoconError(f"control config: 'samplers.widths' is missing joint '{joint.name}'")
+        row = np.asarray(table[joint.name], dtype=np.float64)
+        if row.shape != (3,) or not np.isfinite(row).all() or (row < 0).any():
+            raise MoconError(
+                f"control config: samplers.widths of '{joint.name}' must be 3 numbers >= 0, got {row}"
+            )
+        w[3 * i : 3 * i + 3] = row
+    return w
+
+
 class Sampler(ABC):
     """Proposes corrections for K start states; adaptive samplers also learn from the losses."""
 
@@ -103,31 +121,39 @@ class Sampler(ABC):
     _last_reference: ReferenceFrame
 
 
-class _BoxSampler(Sampler):
-    def __init__(self, scale: float, bounds: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+class _WidthSampler(Sampler):
+    """A fixed distribution of per-coordinate spread ``scale * w`` (``w``: :func:`sampling_widths`),
+    clipped to the correction bounds."""
+
+    def __init__(
+        self,
+        scale: float,
+        widths: np.ndarray | None = None,
+        bounds: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"{self.name} sampler: 'scale' must be a positive number, got {scale}")
         self.lower, self.upper = correction_bounds() if bounds is None else bounds
-        self.scale = float(scale)
+        self.spread = float(scale) * (sampling_widths() if widths is None else np.asarray(widths, float))
 
     def _remember(self, reference: ReferenceFrame) -> None:
         self._last_reference = reference
 
 
-class UniformSampler(_BoxSampler):
-    """Liu et al. 2010: ``dq ~ U(scale * lower, scale * upper)`` per coordinate, ``n`` per start state."""
+class UniformSampler(_WidthSampler):
+    """Liu et al. 2010: ``dq ~ U(-scale w, scale w)`` per coordinate, ``n`` per start state."""
 
     name = "uniform"
 
     def propose(self, states, reference, n, rng):
         self._remember(reference)
         k = states.shape[0]
-        u = rng.random((k, n, NUM_ACTUATED_DOF))
-        return self.scale * (self.lower + u * (self.upper - self.lower))
+        u = rng.uniform(-1.0, 1.0, (k, n, NUM_ACTUATED_DOF))
+        return np.clip(u * self.spread, self.lower, self.upper)
 
 
-class GaussianSampler(_BoxSampler):
-    """A fixed Gaussian ``dq ~ N(mu, diag(sigma^2))``, ``sigma = scale * (upper - lower) / 2``, clipped.
+class GaussianSampler(_WidthSampler):
+    """A fixed Gaussian ``dq ~ N(mu, diag(sigma^2))``, ``sigma = scale * w``, clipped to the bounds.
 
     ``mu = 0``, or with ``follow`` the correction that produced the start state (a random walk of the
     corrections along the beam: a PD lead needed over several frames, e.g. for a fast swing, persists).
@@ -135,25 +161,23 @@ class GaussianSampler(_BoxSampler):
 
     name = "gaussian"
 
-    def __init__(self, scale: float, bounds=None, follow: bool = False) -> None:
-        super().__init__(scale, bounds)
+    def __init__(self, scale: float, widths=None, bounds=None, follow: bool = False) -> None:
+        super().__init__(scale, widths, bounds)
         self.follow = bool(follow)
         self._mean: np.ndarray | None = None
 
     def propose(self, states, reference, n, rng):
         self._remember(reference)
         k = states.shape[0]
-        sigma = self.scale * 0.5 * (self.upper - self.lower)
         mean = np.zeros((k, 1, NUM_ACTUATED_DOF))
         if self.follow and reference.previous is not None and len(reference.previous) == k:
             mean = np.asarray(reference.previous, dtype=np.float64)[:, None, :]
         self._mean = mean
-        return np.clip(mean + rng.normal(size=(k, n, NUM_ACTUATED_DOF)) * sigma, self.lower, self.upper)
+        return np.clip(mean + rng.normal(size=(k, n, NUM_ACTUATED_DOF)) * self.spread, self.lower, self.upper)
 
     def redraw(self, state_index, rng):
-        sigma = self.scale * 0.5 * (self.upper - self.lower)
         mean = 0.0 if self._mean is None else self._mean[np.asarray(state_index), 0]
-        x = mean + rng.normal(size=(len(state_index), NUM_ACTUATED_DOF)) * sigma
+        x = mean + rng.normal(size=(len(state_index), NUM_ACTUATED_DOF)) * self.spread
         return np.clip(x, self.lower, self.upper)
 
 
@@ -169,6 +193,7 @@ class CMAESSampler(Sampler):
         sigma0: float = 0.1,
         warm_start: bool = True,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        stds: np.ndarray | None = None,
     ) -> None:
         if popsize < 2 or generations < 1:
             raise MoconError(
@@ -179,7 +204,9 @@ class CMAESSampler(Sampler):
         self.popsize, self.rounds = int(popsize), int(generations)
         self.sigma0, self.warm_start = float(sigma0), bool(warm_start)
         self.lower, self.upper = correction_bounds() if bounds is None else bounds
-        self.free = self.upper > self.lower  # coordinates CMA-ES searches
+        # initial per-coordinate scale (times sigma0): the bound width, or the given widths
+        self.stds = self.upper - self.lower if stds is None else np.asarray(stds, dtype=np.float64)
+        self.free = (self.upper > self.lower) & (self.stds > 0)  # coordinates CMA-ES searches
         self._es: list[Any] = []
         self._round = 0
         self._frame: int | None = None
@@ -209,7 +236,7 @@ class CMAESSampler(Sampler):
             opts = {
                 "popsize": self.popsize,
                 "bounds": [lo, hi],
-                "CMA_stds": width,
+                "CMA_stds": self.stds[self.free],
                 "verbose": -9,
                 "seed": int(rng.integers(1, 2**31 - 1)),
                 "maxiter": self.rounds + 1,
@@ -287,10 +314,14 @@ def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
     if name == "none":
         return ZeroSampler()
     if name == "cmaes":
+        spread = cfg.get("spread", "bounds")
+        if spread not in ("bounds", "widths"):
+            raise MoconError(f"cmaes sampler: 'spread' must be 'bounds' or 'widths', got {spread!r}")
         return CMAESSampler(
             popsize=int(cfg["popsize"]),
             generations=int(cfg["generations"]),
             sigma0=float(cfg["sigma0"]),
             warm_start=bool(cfg.get("warm_start", True)),
+            stds=sampling_widths() if spread == "widths" else None,
         )
     raise MoconError(f"unknown sampler {name!r}; choose one of {', '.join(SAMPLERS)}")

@@ -1,0 +1,111 @@
+"""Tracking fidelity: how close the physical motion is to the clip it tracks, per clip and sampler.
+
+    python bench/fidelity.py [--clips walk run jump kick punch dance_a spinkick cartwheel]
+        [--samplers uniform gaussian cmaes] [--trials 10] [-n 1000 -k 20] [--threads 2] [--seed 0]
+        [--sampler cmaes]
+
+Each clip (DeepMimic, retargeted onto FreeBody, prepared as the tracker prepares a reference: 30 Hz,
+stance grounding) is tracked ``--trials`` times per sampler with seeds seed, seed+1, ... Per clip and
+sampler: success over the trials; over the successful trials (all trials when none succeeded) the mean
+root-relative MPJPE against the clip (mm), e_S (mm/frame), foot skating (share of contact frame pairs
+sliding faster than 0.1 m/s) beside the clip's own, ground penetration (mean depth of the lowest
+foot-box point below the floor, mm), seconds per
+frame and restarts per trial. Timings are per sampler on the same machine in the same run; compare
+them as ratios. The last line has the ``name=value`` pairs of ``--sampler`` (the default sampler of
+``config/control.yaml`` when not given): ``walk_mpjpe=... walk_success=...``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from mocon import config
+from mocon.body import load_body_model
+from mocon.control.dynamics import SimDynamics
+from mocon.control.samplers import make_sampler
+from mocon.control.tracker import Tracker, TrackSettings
+from mocon.eval import metrics
+from mocon.formats.deepmimic import load_deepmimic
+
+CLIPS = ("walk", "run", "jump", "kick", "punch", "dance_a", "spinkick", "cartwheel")
+
+
+def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k: int, seed: int,
+               frames: int = 0) -> dict[str, float]:  # fmt: skip
+    """The table row of one clip and sampler (see the module docstring)."""
+    body = dyn.body
+    ref = load_deepmimic(clip, fps=30, body=body)
+    if frames:
+        ref = ref.slice(0, frames)
+    st = TrackSettings.from_config(num_samples=n, num_saved=k)
+    tr = Tracker(dyn, make_sampler(sampler), st)
+    tr.setup(ref, None)
+    rows = []
+    for i in range(trials):
+        t0 = time.perf_counter()
+        r = tr.run_trial(seed + i)
+        secs = time.perf_counter() - t0
+        f = r.frames_done
+        sim_j = dyn.features(r.states).joints
+        ref_j = tr.ref_feat.joints[:f]
+        rows.append({
+            "success": float(r.success),
+            "mpjpe": metrics.mpjpe(sim_j, ref_j),
+            "e_s": metrics.smoothness_error(sim_j, ref_j)[0] if f > 2 else np.nan,
+            "skate": metrics.foot_skating(sim_j, fps=st.sampling_hz) if f > 2 else np.nan,
+            "pen": float(np.mean(np.maximum(-dyn.foot_lows(r.states).min(axis=1), 0.0)) * metrics.MM),
+            "s_per_frame": secs / max(1, f - 1 + r.restarts * st.restart_back),
+            "restarts": float(r.restarts),
+            "frames": float(f),
+        })  # fmt: skip
+    ok = [r for r in rows if r["success"]] or rows
+    out = {key: float(np.nanmean([r[key] for r in ok])) for key in ("mpjpe", "e_s", "skate", "pen")}
+    out["success"] = float(np.mean([r["success"] for r in rows]))
+    out["s_per_frame"] = float(np.mean([r["s_per_frame"] for r in rows]))
+    out["restarts"] = float(np.mean([r["restarts"] for r in rows]))
+    out["frames"] = float(np.mean([r["frames"] for r in rows]))
+    out["clip_skate"] = metrics.foot_skating(tr.ref_feat.joints, fps=st.sampling_hz)
+    out["num_frames"] = float(tr.num_frames)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--clips", nargs="+", default=list(CLIPS))
+    ap.add_argument("--samplers", nargs="+", default=["uniform", "gaussian", "cmaes"])
+    ap.add_argument("--sampler", default=None, help="sampler of the last line (default: control.yaml's)")
+    ap.add_argument("--trials", type=int, default=10)
+    ap.add_argument("-n", type=int, default=1000)
+    ap.add_argument("-k", type=int, default=20)
+    ap.add_argument("--frames", type=int, default=0, help="truncate clips (0: whole clip)")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args()
+    headline = a.sampler or config.load("control")["default_sampler"]
+    print(f"setting: N={a.n} K={a.k} trials={a.trials} threads={a.threads} seed={a.seed}", flush=True)
+    print("clip | sampler | success | MPJPE mm | e_S mm | skating (clip) | pen mm | s/frame | restarts")
+    dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
+    pairs = []
+    try:
+        for clip in a.clips:
+            for name in a.samplers:
+                r = track_clip(dyn, clip, name, a.trials, a.n, a.k, a.seed, a.frames)
+                print(
+                    f"{clip} | {name} | {r['success'] * a.trials:.0f}/{a.trials} | {r['mpjpe']:.1f} | "
+                    f"{r['e_s']:.2f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['pen']:.1f} | "
+                    f"{r['s_per_frame']:.2f} | {r['restarts']:.1f}",
+                    flush=True,
+                )
+                if name == headline:
+                    pairs += [f"{clip}_success={r['success']:.2f}", f"{clip}_mpjpe={r['mpjpe']:.1f}",
+                              f"{clip}_es={r['e_s']:.2f}", f"{clip}_skate={r['skate']:.2f}"]  # fmt: skip
+    finally:
+        dyn.close()
+    print(" ".join(pairs) if pairs else f"sampler={headline} (not among --samplers)")
+
+
+if __name__ == "__main__":
+    main()
