@@ -10,6 +10,7 @@ from mocon.body.skeleton import JOINT_NAMES, MOVABLE_JOINTS, PHYSICAL_JOINTS
 from mocon.character import build_character, character_config
 from mocon.cli import main
 from mocon.sim import Simulator, compile_model
+from mocon.sim.mjcf import character_mjcf
 
 
 def _config(inertia=None, **mujoco_overrides):
@@ -87,7 +88,7 @@ def _max_speed_in_free_fall(ch, trials=(0, 1)) -> float:
 def test_link_inertia_is_the_shapes_as_mujoco_computes_it(body, char):
     """The builder's analytic box / sphere / capsule inertia equals MuJoCo's ``inertiafromgeom`` for
     the same geometry and mass (what PyBullet's loadURDF does with the paper's placeholder 0.001)."""
-    xml = char.mjcf().replace('autolimits="true"/>', 'autolimits="true" inertiafromgeom="true"/>')
+    xml = character_mjcf(char).replace('autolimits="true"/>', 'autolimits="true" inertiafromgeom="true"/>')
     for link in char.links:
         xml = xml.replace(f'<geom name="{link.name}" ', f'<geom name="{link.name}" mass="{link.mass}" ')
     xml = re.sub(r"\s*<inertial [^>]*/>", "", xml)

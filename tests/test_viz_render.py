@@ -10,6 +10,7 @@ from mocon.errors import MoconError
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic.camera import Camera
 from mocon.kinematic.synthetic import place_on_ground
+from mocon.sim.mjcf import character_mjcf
 from mocon.viz import render
 
 W, H = 160, 120  # one 3D panel
@@ -71,7 +72,7 @@ def test_video_overlay_through_the_capture_camera(tmp_path, char, walk):
     char_px = _orange(panel)
     assert char_px.sum() > 150
     # where the character is drawn is where the camera projects it
-    m = mujoco.MjModel.from_xml_string(char.mjcf())
+    m = mujoco.MjModel.from_xml_string(character_mjcf(char))
     d = mujoco.MjData(m)
     d.qpos[:] = render.motion_qpos(walk, char, m)[0]
     mujoco.mj_kinematics(m, d)

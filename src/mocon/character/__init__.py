@@ -1,4 +1,4 @@
-"""The physical character: a MuJoCo humanoid built from a body shape (see :mod:`.builder`)."""
+"""The physical character: a humanoid built from a body shape (see :mod:`.builder`)."""
 
 from mocon.character.builder import (
     CANONICAL_TO_WORLD,

@@ -1,4 +1,5 @@
-"""The physical character: a humanoid built from a body shape, written as MJCF.
+"""The physical character: a humanoid built from a body shape (the simulator package writes its MJCF;
+this one imports no simulator).
 
 Tree. The SMPL tree restricted to :data:`mocon.body.skeleton.PHYSICAL_JOINTS`: a free root (the pelvis),
 17 ball joints and 2 fixed wrists; feet and hands are merged into the ankle and wrist links, so
@@ -31,23 +32,6 @@ reference pose by the sampler, not the joint itself (a reference knee at 1.2 rad
 1.0 is a legal 2.2 rad knee; a ball joint's MuJoCo range is a single cone angle anyway), so the
 character has no joint range limits; the sampler applies the bounds
 (:func:`mocon.control.samplers.correction_bounds`).
-
-PD. Three ``position`` actuators per ball joint with ``gear`` = the joint's x, y, z axes. For a ball
-joint MuJoCo defines the actuator length as ``gear . r`` with ``r`` the joint's axis-angle vector and
-its velocity as ``gear . w`` with ``w`` the joint's local angular velocity, so each actuator applies
-``tau_k = clamp(Kp (target_k - r_k) - Kd w_k, -F, F)`` about axis ``k``, recomputed by MuJoCo at every
-240 Hz step (``ctrl`` = the 51-D axis-angle target). This keeps the state exactly the paper's
-axis-angle (quaternion <-> axis-angle is exact, no Euler gimbal lock as with 3 hinges per joint). The
-force limit is applied per axis (a box), where PyBullet-style code may clamp the norm. Integration is
-``implicitfast`` (the Kd term implicit) with joint armature from the config (0.01 kg m^2: the paper's
-0.001 kg m^2 links diverge at 240 Hz without it once the torques saturate, see tests/test_character.py).
-Standing still needs control: PD to a fixed pose cannot hold the body up (ankle and knee stiffness in
-series, ~340 Nm/rad, is below m g h ~ 450 Nm/rad of the inverted pendulum), which is the sampler's job;
-the stand test closes a centre-of-mass feedback on the ankle targets at 30 Hz.
-
-Contacts. Friction 0.9 sliding, 0.3 rolling (``condim`` 6); restitution 0 is a critically damped soft
-contact (``solref`` = time constant, damping ratio 1). Self-collisions are off, as in PyBullet's
-default: character geoms collide with the terrain only (``contype``/``conaffinity`` bits).
 """
 
 from __future__ import annotations
@@ -60,7 +44,6 @@ import numpy as np
 from mocon import config as cfg
 from mocon.body.model import BodyModel, LinkBoxes
 from mocon.body.skeleton import (
-    FEET,
     JOINT_NAMES,
     NUM_JOINTS,
     PARENTS,
@@ -71,12 +54,8 @@ from mocon.errors import MoconError
 # wxyz quaternion of +90 deg about X: SMPL's canonical Y-up frame -> the Z-up world.
 CANONICAL_TO_WORLD = np.array([np.cos(np.pi / 4), np.sin(np.pi / 4), 0.0, 0.0])
 
-# Contact bits: character geoms (2) collide with terrain geoms (1) but not with each other.
-CHAR_CONTYPE, CHAR_CONAFFINITY = 2, 1
-TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 1, 2
-
 # SMPL joints merged into a physical link (no DOF): feet into ankles, hands into wrists.
-_MERGED_INTO = {10: 7, 11: 8, 22: 20, 23: 21}
+MERGED_INTO = {10: 7, 11: 8, 22: 20, 23: 21}
 
 
 @dataclass(frozen=True)
@@ -101,18 +80,6 @@ class Link:
     def name(self) -> str:
         return JOINT_NAMES[self.smpl]
 
-    def geom_xml_attrs(self) -> str:
-        """MJCF attributes (type, size, position) of the link's collision geometry."""
-        c, h = self.box_center, self.box_half
-        if self.geom == "box":
-            return f'type="box" pos="{_v(c)}" size="{_v(h)}"'
-        if self.geom == "sphere":
-            return f'type="sphere" pos="{_v(c)}" size="{_f(float(np.median(h)))}"'
-        axis, r, half_len = _capsule(h)
-        d = np.zeros(3)
-        d[axis] = half_len
-        return f'type="capsule" fromto="{_v(c - d)} {_v(c + d)}" size="{_f(r)}"'
-
     def lowest_canonical_y(self, origin: np.ndarray) -> float:
         """Lowest canonical-Y point of the geometry when the body origin is at ``origin`` (rest pose)."""
         c, h = origin + self.box_center, self.box_half
@@ -120,14 +87,14 @@ class Link:
             return float(c[1] - h[1])
         if self.geom == "sphere":
             return float(c[1] - np.median(h))
-        axis, r, half_len = _capsule(h)
+        axis, r, half_len = fitted_capsule(h)
         return float(c[1] - (half_len if axis == 1 else 0.0) - r)
 
 
 GEOMETRIES = ("box", "sphere", "capsule")
 
 
-def _capsule(half: np.ndarray) -> tuple[int, float, float]:
+def fitted_capsule(half: np.ndarray) -> tuple[int, float, float]:
     """(axis, radius, half length of the cylinder) of the capsule fitted in a box of half extents
     ``half``: along the longest axis, radius the mean of the two other half extents, ending at the faces."""
     axis = int(np.argmax(half))
@@ -140,7 +107,7 @@ def shape_inertia(geom: str, half: np.ndarray, mass: float) -> np.ndarray:
 
     box of half extents ``(a, b, c)``: ``I_x = m (b^2 + c^2) / 3`` (and cyclic); sphere of radius
     ``r`` (the median half extent): ``I = 2 m r^2 / 5``; capsule of radius ``r`` and cylinder half
-    length ``h`` (:func:`_capsule`), mass split by volume between the cylinder ``m_c`` and the two
+    length ``h`` (:func:`fitted_capsule`), mass split by volume between the cylinder ``m_c`` and the two
     hemispheres ``m_s``: ``I_axis = m_c r^2 / 2 + 2 m_s r^2 / 5``,
     ``I_perp = m_c (r^2 / 4 + h^2 / 3) + m_s (2 r^2 / 5 + h^2 + 3 h r / 4)``.
     This is what PyBullet's ``loadURDF`` and MuJoCo's ``inertiafromgeom`` compute from a collision
@@ -154,7 +121,7 @@ def shape_inertia(geom: str, half: np.ndarray, mass: float) -> np.ndarray:
     if geom == "sphere":
         return np.full(3, 0.4 * mass * float(np.median(h)) ** 2)
     if geom == "capsule":
-        axis, r, hl = _capsule(h)
+        axis, r, hl = fitted_capsule(h)
         v_cyl, v_sph = np.pi * r**2 * 2 * hl, 4.0 / 3.0 * np.pi * r**3
         mc, ms = mass * v_cyl / (v_cyl + v_sph), mass * v_sph / (v_cyl + v_sph)
         along = mc * r**2 / 2 + ms * 0.4 * r**2
@@ -167,7 +134,8 @@ def shape_inertia(geom: str, half: np.ndarray, mass: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Character:
-    """A humanoid of one body shape: the rest skeleton, its links and the MuJoCo settings."""
+    """A humanoid of one body shape: the rest skeleton, its links and the config (the tables and the
+    simulator settings, which the simulator reads)."""
 
     rest_joints: np.ndarray  # (24, 3) canonical rest joint positions (the body model's, for shape)
     links: tuple[Link, ...]  # pelvis first, then depth first in MOVABLE_JOINTS order
@@ -186,23 +154,6 @@ class Character:
         for j in range(1, NUM_JOINTS):
             out[j] = float(np.linalg.norm(self.rest_joints[j] - self.rest_joints[PARENTS[j]]))
         return out
-
-    def mjcf(self, terrain: Any = None, *, name: str = "mocon_character") -> str:
-        """The MJCF document of the character on ``terrain`` (a :mod:`mocon.sim.terrain` object, or
-        None for a flat floor at z = 0; anything with ``asset_xml()`` and ``worldbody_xml()``)."""
-        if terrain is None:
-            from mocon.sim.terrain import Plane  # local: terrain lives in sim, it only emits XML
-
-            terrain = Plane()
-        return _mjcf(self, terrain, name)
-
-
-def _f(x: float) -> str:
-    return f"{x:.9g}"
-
-
-def _v(v: np.ndarray) -> str:
-    return " ".join(_f(float(x)) for x in v)
 
 
 def _as_np(x: Any) -> np.ndarray:
@@ -251,7 +202,7 @@ def character_from_arrays(
     # Flesh box of each physical link, relative to its joint; merged joints are united into it.
     box_lo = centers - halves
     box_hi = centers + halves
-    for child, parent in _MERGED_INTO.items():
+    for child, parent in MERGED_INTO.items():
         off = rest[child] - rest[parent]
         box_lo[parent] = np.minimum(box_lo[parent], box_lo[child] + off)
         box_hi[parent] = np.maximum(box_hi[parent], box_hi[child] + off)
@@ -261,7 +212,9 @@ def character_from_arrays(
     tables = conf["joints"]
     inertia_mode = conf["inertia"]
     if inertia_mode != "shape" and not (isinstance(inertia_mode, (int, float)) and inertia_mode > 0):
-        raise MoconError(f"character config: 'inertia' must be 'shape' or a positive number, got {inertia_mode!r}")
+        raise MoconError(
+            f"character config: 'inertia' must be 'shape' or a positive number, got {inertia_mode!r}"
+        )
 
     def make(smpl: int, joint: str, kind: str) -> Link:
         row = tables[joint]
@@ -269,7 +222,9 @@ def character_from_arrays(
         offset = rest[smpl] - rest[parent] if parent >= 0 else np.zeros(3)
         geom, mass = str(row["geometry"]), float(row["mass"])
         inertia = (
-            shape_inertia(geom, box_h[smpl], mass) if inertia_mode == "shape" else np.full(3, float(inertia_mode))
+            shape_inertia(geom, box_h[smpl], mass)
+            if inertia_mode == "shape"
+            else np.full(3, float(inertia_mode))
         )
         return Link(
             smpl=smpl,
@@ -304,97 +259,3 @@ def character_from_arrays(
         standing_height=standing,
         config=conf,
     )
-
-
-def _mjcf(ch: Character, terrain: Any, name: str) -> str:
-    conf = ch.config
-    props, mj = conf["properties"], conf["mujoco"]
-    dt = 1.0 / float(props["control_hz"])
-    fr = f"{_f(props['lateral_friction'])} {_f(mj['torsional_friction'])} {_f(props['rolling_friction'])}"
-    solref = " ".join(_f(x) for x in mj["solref"])
-    solimp = " ".join(_f(x) for x in mj["solimp"])
-    armature = _f(float(mj["armature"]))
-    children: dict[int, list[Link]] = {}
-    for link in ch.links[1:]:
-        children.setdefault(link.parent, []).append(link)
-    margin = float(mj["touch_margin"])
-
-    def body_xml(link: Link, depth: int) -> list[str]:
-        pad = "  " * depth
-        out: list[str] = []
-        if link.kind == "free":
-            pos = np.array([0.0, 0.0, ch.standing_height])
-            out.append(f'{pad}<body name="{link.name}" pos="{_v(pos)}" quat="{_v(CANONICAL_TO_WORLD)}">')
-            out.append(f'{pad}  <freejoint name="root"/>')
-        else:
-            out.append(f'{pad}<body name="{link.name}" pos="{_v(link.offset)}">')
-            if link.kind == "ball":
-                out.append(f'{pad}  <joint name="{link.joint}" type="ball" armature="{armature}"/>')
-        out.append(
-            f'{pad}  <inertial pos="{_v(link.box_center)}" mass="{_f(link.mass)}" '
-            f'diaginertia="{_v(link.inertia)}"/>'
-        )
-        out.append(f'{pad}  <geom name="{link.name}" class="character" {link.geom_xml_attrs()}/>')
-        out.append(f'{pad}  <site name="{link.name}" pos="0 0 0" size="0.01"/>')
-        for merged, into in _MERGED_INTO.items():
-            if into == link.smpl:
-                off = ch.rest_joints[merged] - ch.rest_joints[into]
-                out.append(f'{pad}  <site name="{JOINT_NAMES[merged]}" pos="{_v(off)}" size="0.01"/>')
-        if link.smpl in (7, 8):  # ankles carry the feet: touch sensor volume around the foot box
-            foot = JOINT_NAMES[FEET[0] if link.smpl == 7 else FEET[1]]
-            out.append(
-                f'{pad}  <site name="{foot}_touch" type="box" pos="{_v(link.box_center)}" '
-                f'size="{_v(link.box_half + margin)}" rgba="0 1 0 0.2"/>'
-            )
-        for child in children.get(link.smpl, []):
-            out += body_xml(child, depth + 1)
-        out.append(f"{pad}</body>")
-        return out
-
-    act = []
-    for link in ch.links:
-        if link.kind != "ball":
-            continue
-        for k, axis in enumerate("xyz"):
-            gear = " ".join("1" if i == k else "0" for i in range(6))
-            act.append(
-                f'    <position name="{link.joint}_{axis}" joint="{link.joint}" gear="{gear}" '
-                f'kp="{_f(link.kp)}" kv="{_f(link.kd)}" forcerange="{_f(-link.force_limit)} '
-                f'{_f(link.force_limit)}"/>'
-            )
-    sensors = [f'    <touch name="{JOINT_NAMES[f]}_touch" site="{JOINT_NAMES[f]}_touch"/>' for f in FEET]
-    lines = [
-        f'<mujoco model="{name}">',
-        '  <compiler angle="radian" autolimits="true"/>',
-        f'  <option timestep="{_f(dt)}" gravity="0 0 {_f(-float(props["gravity"]))}" '
-        f'integrator="{mj["integrator"]}" jacobian="{mj["jacobian"]}" solver="{mj["solver"]}" '
-        f'iterations="{int(mj["iterations"])}" ls_iterations="{int(mj["ls_iterations"])}" '
-        f'cone="{mj["cone"]}" impratio="{_f(float(mj["impratio"]))}"/>',
-        "  <default>",
-        '    <default class="character">',
-        f'      <geom contype="{CHAR_CONTYPE}" conaffinity="{CHAR_CONAFFINITY}" condim="{int(mj["condim"])}" '
-        f'friction="{fr}" solref="{solref}" solimp="{solimp}" rgba="0.8 0.6 0.4 1"/>',
-        "    </default>",
-        '    <default class="terrain">',
-        f'      <geom group="1" contype="{TERRAIN_CONTYPE}" conaffinity="{TERRAIN_CONAFFINITY}" '
-        f'condim="{int(mj["condim"])}" friction="{fr}" solref="{solref}" solimp="{solimp}" '
-        'rgba="0.5 0.5 0.55 1"/>',
-        "    </default>",
-        "  </default>",
-        "  <asset>",
-        terrain.asset_xml(),
-        "  </asset>",
-        "  <worldbody>",
-        '    <light name="sun" pos="0 0 5" dir="0 0 -1" directional="true"/>',
-        terrain.worldbody_xml(),
-        *body_xml(ch.links[0], 2),
-        "  </worldbody>",
-        "  <actuator>",
-        *act,
-        "  </actuator>",
-        "  <sensor>",
-        *sensors,
-        "  </sensor>",
-        "</mujoco>",
-    ]
-    return "\n".join(line for line in lines if line) + "\n"

@@ -45,10 +45,11 @@ def character(
     """Write the MuJoCo model (MJCF) of the physical character for a body shape, on a flat floor."""
     from mocon.body import load_body_model
     from mocon.character import build_character
+    from mocon.sim.mjcf import character_mjcf
 
     model = load_body_model(body, None if smpl_path is None else str(smpl_path))
     ch = build_character(model, _parse_shape(shape, model.num_betas))
-    xml = ch.mjcf()
+    xml = character_mjcf(ch)
     try:
         m = mujoco.MjModel.from_xml_string(xml)
     except ValueError as exc:

@@ -42,7 +42,9 @@ def _overlay() -> dict[str, Any]:
     except (OSError, yaml.YAMLError) as e:
         raise MoconError(f"{OVERLAY_ENV}={path}: cannot read the config overlay ({e})") from e
     if not isinstance(data, dict):
-        raise MoconError(f"{OVERLAY_ENV}={path}: expected a mapping of config names, got {type(data).__name__}")
+        raise MoconError(
+            f"{OVERLAY_ENV}={path}: expected a mapping of config names, got {type(data).__name__}"
+        )
     return data
 
 
@@ -53,7 +55,9 @@ def load(name: str) -> dict[str, Any]:
     text = resources.files("mocon.config").joinpath(f"{name}.yaml").read_text()
     data = yaml.safe_load(text)
     over = _overlay()
-    unknown = set(over) - {p.name[:-5] for p in resources.files("mocon.config").iterdir() if p.name.endswith(".yaml")}
+    unknown = set(over) - {
+        p.name[:-5] for p in resources.files("mocon.config").iterdir() if p.name.endswith(".yaml")
+    }
     if unknown:
         raise MoconError(f"{OVERLAY_ENV}: unknown config name(s) {', '.join(sorted(unknown))}")
     if name in over:

@@ -65,7 +65,7 @@ bounds:
   right_shoulder: [-1.57, 1.57, -1.57, 1.57, -1.57, 1.57]
   right_elbow:    [-1.57, 1.57, -1.57, 1.57, -1.57, 1.57]
 
-# --- Not in the paper: how the character is realised in MuJoCo (see mocon.character.builder). ---
+# --- Not in the paper: how the character is realised in MuJoCo (see mocon.sim.mjcf). ---
 mujoco:
   # Rigid-body frames: SMPL's canonical rest frame (+Y up, facing +Z, left +X) is carried into the
   # Z-up world by a rotation of +90 deg about X (up -> +Z, facing -> -Y, left -> +X), as in AMASS.

@@ -1,5 +1,6 @@
-"""Simulation of the character: 114-D state, terrain, batched rollouts (MuJoCo)."""
+"""Simulation of the character: its MJCF, 114-D state, terrain, batched rollouts (MuJoCo)."""
 
+from mocon.sim.mjcf import character_mjcf
 from mocon.sim.rollout import FrameBatch, Kinematics, Simulator, compile_model
 from mocon.sim.state import STATE_DIM, StateMap, motion_states, state_to_pose, states_to_motion
 from mocon.sim.terrain import Heightfield, MeshTerrain, Plane, Stairs, Terrain
@@ -15,6 +16,7 @@ __all__ = [
     "StateMap",
     "Stairs",
     "Terrain",
+    "character_mjcf",
     "compile_model",
     "motion_states",
     "state_to_pose",

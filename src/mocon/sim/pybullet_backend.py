@@ -59,6 +59,7 @@ import numpy as np
 
 from mocon.body.skeleton import MOVABLE_JOINTS
 from mocon.errors import MoconError
+from mocon.sim.mjcf import character_mjcf
 from mocon.sim.rollout import FrameBatch, Kinematics, compile_model, frame_args, frame_batch
 from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
@@ -78,7 +79,7 @@ def _v(v: Any) -> str:
 
 
 def _geometry_xml(link: Any) -> tuple[str, np.ndarray, np.ndarray]:
-    """URDF geometry of a link (as MuJoCo's, :meth:`Link.geom_xml_attrs`): xml, origin xyz, rpy."""
+    """URDF geometry of a link (as MuJoCo's, :func:`mocon.sim.mjcf.geom_xml_attrs`): xml, origin xyz, rpy."""
     c, h = np.asarray(link.box_center, float), np.asarray(link.box_half, float)
     rpy = np.zeros(3)
     if link.geom == "box":
@@ -598,7 +599,7 @@ def _mjcf_without_armature(character: Any) -> str:
 
     conf = copy.deepcopy(character.config)
     conf["mujoco"]["armature"] = 0.0
-    return dataclasses.replace(character, config=conf).mjcf()
+    return character_mjcf(dataclasses.replace(character, config=conf))
 
 
 # ------------------------------------------------------------------------------- worker pool

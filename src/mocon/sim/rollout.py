@@ -33,6 +33,7 @@ from mujoco import rollout as mj_rollout
 
 from mocon.body.skeleton import END_EFFECTORS, FEET, JOINT_NAMES, NUM_JOINTS
 from mocon.errors import MoconError
+from mocon.sim.mjcf import character_mjcf
 from mocon.sim.state import STATE_DIM, StateMap, quat_to_matrix
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
@@ -181,7 +182,7 @@ def frame_batch(
 
 def compile_model(character: Any, terrain: Any = None) -> mujoco.MjModel:
     """The MuJoCo model of ``character`` (mocon.character.Character) on ``terrain``."""
-    xml = character.mjcf(terrain)
+    xml = character_mjcf(character, terrain)
     try:
         return mujoco.MjModel.from_xml_string(xml)
     except ValueError as exc:

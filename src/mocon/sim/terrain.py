@@ -1,7 +1,7 @@
 """Terrain the character stands on, emitted as MJCF (assets + worldbody geoms) in the Z-up world.
 
 Every terrain object has ``asset_xml()`` and ``worldbody_xml()``; :class:`Terrain` combines several.
-Geoms use the ``terrain`` default class written by :mod:`mocon.character.builder` (contact bits,
+Geoms use the ``terrain`` default class written by :mod:`mocon.sim.mjcf` (contact bits,
 friction 0.9 / rolling 0.3, restitution 0).
 
 * :class:`Plane`: infinite ground at height ``z``.

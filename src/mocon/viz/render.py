@@ -212,7 +212,9 @@ def smooth_track(points: np.ndarray, fps: float, window_s: float) -> np.ndarray:
 
 def _render_model(character: Any, terrain: Any, width: int, height: int, antialias: bool) -> mujoco.MjModel:
     """The character's MJCF, with a checker floor, sized offscreen buffer and our colours."""
-    spec = mujoco.MjSpec.from_string(character.mjcf(terrain))
+    from mocon.sim.mjcf import character_mjcf
+
+    spec = mujoco.MjSpec.from_string(character_mjcf(character, terrain))
     spec.add_texture(
         name="mocon_grid",
         type=mujoco.mjtTexture.mjTEXTURE_2D,
