@@ -99,8 +99,22 @@ def test_weighted_sum_uses_config_weights():
     terms = {t: np.full(2, float(i + 1)) for i, t in enumerate(TERMS)}
     expected = sum(w[t] * (i + 1) for i, t in enumerate(TERMS))
     np.testing.assert_allclose(loss_sam(terms, w), [expected, expected])
-    with pytest.raises(MoconError, match="reproj"):
+    with pytest.raises(MoconError, match="feet_vel"):
         weights_from({t: 1.0 for t in TERMS[:-1]})
+
+
+def test_feet_velocity_and_end_effector_height_terms():
+    f = _features(3)
+    ref = f[0:1]
+    sim = f[[0, 0, 0]]
+    sim.joint_vel = sim.joint_vel.copy()
+    sim.joints = sim.joints.copy()
+    sim.joint_vel[1, 10, :2] += [0.3, 0.4]  # left foot slides at 0.5 m/s
+    sim.joint_vel[2, 0, :] += 1.0  # the pelvis is not a support joint
+    sim.joints[2, 15, 2] += 0.1  # the head is 10 cm higher
+    t = loss_terms(sim, ref)
+    np.testing.assert_allclose(t["feet_vel"], [0.0, 0.25, 0.0], atol=1e-12)
+    np.testing.assert_allclose(t["ee_height"], [0.0, 0.0, 0.01], atol=1e-12)
 
 
 def test_shape_mismatch_is_a_mocon_error():

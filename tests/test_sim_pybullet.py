@@ -11,7 +11,7 @@ from mocon.character import build_character, character_config
 from mocon.errors import MoconError
 from mocon.sim import Simulator, compile_model
 from mocon.sim.backend import SimBackend, make_simulator
-from mocon.sim.pybullet_backend import RAW_DIM, BulletWorld, PyBulletSimulator
+from mocon.sim.pybullet_backend import RAW_DIM, BulletWorld, PyBulletSimulator, character_urdf
 
 JV = 13 + 4 * len(MOVABLE_JOINTS)  # joint velocities in a raw PyBullet state
 
@@ -32,15 +32,31 @@ def _random_states(n, seed=0, height=1.0):
     return s
 
 
-def test_model_is_the_papers_configuration(pb):
+def test_model_is_the_papers_configuration(pb, tmp_path_factory):
     w = pb.world
     c = w.cid
     links = [-1, *range(p.getNumJoints(w.body, physicsClientId=c))]
     infos = [p.getDynamicsInfo(w.body, j, physicsClientId=c) for j in links]
     assert sum(i[0] for i in infos) == pytest.approx(53.5, abs=1e-9)
-    for i in infos:  # inertia from the URDF (the table), friction, restitution
-        assert i[2] == pytest.approx((0.001, 0.001, 0.001))
+    for i in infos:  # friction, restitution
         assert (i[1], i[6], i[5]) == pytest.approx((0.9, 0.3, 0.0))
+    # inertia from the URDF file = the shapes' inertia, what PyBullet itself derives from the
+    # collision shapes when it ignores the file's (the public SamCon / paper configuration); for
+    # capsules Bullet takes the box around the capsule, we take the solid capsule
+    path = tmp_path_factory.mktemp("urdf") / "c.urdf"
+    path.write_text(character_urdf(pb.character))
+    derived = p.loadURDF(str(path), flags=p.URDF_MAINTAIN_LINK_ORDER, physicsClientId=c)
+    own = [p.getDynamicsInfo(derived, j, physicsClientId=c) for j in links]
+    geoms = [link.geom for link in pb.character.links]
+    assert len(geoms) == len(infos)
+    for i, j, geom in zip(infos, own, geoms, strict=True):
+        if geom == "capsule":
+            ratio = np.sort(j[2]) / np.sort(i[2])
+            assert (ratio > 1.0).all() and (ratio < 2.0).all()
+        else:
+            assert np.sort(i[2]) == pytest.approx(np.sort(j[2]), rel=1e-4)
+    assert max(max(i[2]) for i in infos) > 0.05  # a thigh, not the table's 0.001 placeholder
+    p.removeBody(derived, physicsClientId=c)
     kinds = [p.getJointInfo(w.body, j, physicsClientId=c)[2] for j in links[1:]]
     assert kinds.count(p.JOINT_SPHERICAL) == 17 and kinds.count(p.JOINT_FIXED) == 2
     eng = p.getPhysicsEngineParameters(physicsClientId=c)

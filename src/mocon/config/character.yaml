@@ -74,18 +74,21 @@ mujoco:
   solver: Newton
   iterations: 10            # the paper's PyBullet solver iterations
   ls_iterations: 10
-  # Joint armature (kg m^2, added rotor inertia on every ball-joint DOF). The paper's links all have
-  # the same 0.001 kg m^2 inertia, so light DOFs driven by the paper's Kp/Kd at 240 Hz diverge once
-  # the PD torques saturate (targets ~0.5 rad away): tests/test_character.py
-  # (test_armature_is_needed_at_240hz) blows up at 0 and stays below 60 rad/s at 0.01.
+  # Joint armature (kg m^2, added rotor inertia on every ball-joint DOF). With the table's placeholder
+  # 0.001 kg m^2 links the paper's Kp/Kd diverge at 240 Hz without it (tests/test_character.py); with
+  # the shapes' inertia free fall is stable at 0, but contact-rich tracking still explodes candidates:
+  # walk + kick, uniform, N=200, K=10, 3 trials: armature 0.001 0.91 / 0.34 s per frame (invalid
+  # rollouts redrawn), 0.003 0.21 s, 0.01 0.09 s and the best MPJPE (walk 48 mm against 58 / 53).
   armature: 0.01
   # Contacts. Restitution 0 = critically damped soft contact (dampratio 1, no bounce); time constant
   # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.
   solref: [0.02, 1.0]
   solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
   condim: 6                 # sliding + torsional + rolling friction
-  cone: pyramidal           # friction cone: pyramidal | elliptic
-  impratio: 1.0             # friction-to-normal impedance ratio (> 1: harder friction, less creep)
+  # Friction: elliptic cone, impratio 10 (MuJoCo's advice against soft-contact slip). Walk, uniform,
+  # N=200, K=10, 3 trials (bench/fidelity.py): pyramidal / 1: MPJPE 88.6 mm, 2/3; elliptic / 10: 48.0, 3/3.
+  cone: elliptic            # friction cone: pyramidal | elliptic
+  impratio: 10.0            # friction-to-normal impedance ratio (> 1: harder friction, less creep)
   torsional_friction: 0.0   # PyBullet's default spinning friction
   # Feet: a foot is in contact when its touch sensor (a box 1 cm larger than the foot) reads force.
   touch_margin: 0.01

@@ -41,6 +41,10 @@ weights:
   ban_ee: 10.0           # sum_m ||d^m - d~^m||^2, planar end-effector-to-CoM vectors, m^2
   ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
   reproj: 0.0001         # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera)
+  # Ours (mocon.control.losses): end-effector heights (public SamCon's ee cost) and the horizontal
+  # velocity of ankles and feet (a planted foot stays planted).
+  ee_height: 0.0         # sum_m (z^m - z~^m)^2, m^2
+  feet_vel: 0.0          # sum_f ||v^f_xy - v~^f_xy||^2, (m/s)^2
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").

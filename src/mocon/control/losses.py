@@ -9,14 +9,19 @@ Terms (paper, Eqs. for L_tra, L_dyn, L_ban, L_reproj, L_sam):
     L_ban    = sum_m ||d^m_t - d~^m_t||^2 + ||jdot^CoM_t - jdot~^CoM_t||^2,
                d^m = (j^m - j^CoM)|_{z=0}                                           (Eq. L_ban)
     L_reproj = sum_k sigma_k ||Pi(j_t)_k - p_{t,k}||^2                               (Eq. L_reproj)
-    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj)                                  (Eq. L_sam)
+    L_ee     = sum_m (j^m_z - j~^m_z)^2                                            (not in the paper)
+    L_feet   = sum_f ||jdot^f_xy - jdot~^f_xy||^2, f the ankles and feet            (not in the paper)
+    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_ee, L_feet)                    (Eq. L_sam)
 
 ``q`` are the rotations of the root and the 17 movable joints (axis-angle); their difference is the
 geodesic angle of ``R(q)^T R(q~)`` (equal to ``||q - q~||`` for small rotations, and free of the
 axis-angle wrap at pi). ``j`` the 24 joint positions, dots their velocities, the end effectors ``m`` are
 :data:`mocon.body.skeleton.END_EFFECTORS` (feet, hands, head). The paper sums the terms with unit weights;
 we keep one weight per squared norm (``config/control.yaml``, ``weights``) so the units (rad^2, m^2,
-(rad/s)^2, (m/s)^2, px^2) can be balanced.
+(rad/s)^2, (m/s)^2, px^2) can be balanced. Two terms are ours: ``L_ee``, the end effectors' height
+(public SamCon's end-effector cost), and ``L_feet``, the horizontal velocity of the ankles and feet
+against the reference's, which holds a planted foot still (L_dyn spreads its weight over all 24
+joints, where a sliding stance foot is one joint among many).
 """
 
 from __future__ import annotations
@@ -26,7 +31,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from mocon.body.skeleton import END_EFFECTORS, NUM_JOINTS, NUM_KEYPOINTS
+from mocon.body.skeleton import ANKLES, END_EFFECTORS, FEET, NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
 
@@ -40,7 +45,10 @@ TERMS: tuple[str, ...] = (
     "ban_ee",
     "ban_com_vel",
     "reproj",
+    "ee_height",
+    "feet_vel",
 )
+SUPPORT = ANKLES + FEET  # the joints of L_feet
 
 
 @dataclass
@@ -142,6 +150,18 @@ def loss_ban(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray]:
     return _sq(d_sim, d_ref), _sq(sim.com_vel, _ref(ref.com_vel))
 
 
+def loss_ee_height(sim: Features, ref: Features) -> np.ndarray:
+    """L_ee: sum_m (j^m_z - j~^m_z)^2 over the end effectors, (C,) m^2."""
+    ee = list(END_EFFECTORS)
+    return _sq(sim.joints[:, ee, 2], _ref(ref.joints)[:, ee, 2])
+
+
+def loss_feet_vel(sim: Features, ref: Features) -> np.ndarray:
+    """L_feet: sum_f ||jdot^f_xy - jdot~^f_xy||^2 over the ankles and feet, (C,) (m/s)^2."""
+    f = list(SUPPORT)
+    return _sq(sim.joint_vel[:, f, :2], _ref(ref.joint_vel)[:, f, :2])
+
+
 def loss_reproj(
     keypoints3d: np.ndarray, keypoints2d: np.ndarray, confidence: np.ndarray, camera: Camera
 ) -> np.ndarray:
@@ -190,6 +210,8 @@ def loss_terms(
     terms["tra_pose"], terms["tra_joints"] = loss_tra(sim, ref)
     terms["dyn_pose"], terms["dyn_joints"] = loss_dyn(sim, ref)
     terms["ban_ee"], terms["ban_com_vel"] = loss_ban(sim, ref)
+    terms["ee_height"] = loss_ee_height(sim, ref)
+    terms["feet_vel"] = loss_feet_vel(sim, ref)
     if keypoints2d is not None and camera is not None:
         if sim.keypoints is None:
             raise MoconError("L_reproj needs the candidates' 3D keypoints")

@@ -16,8 +16,9 @@ details"):
 When no candidate survives a frame, the search restarts ``restart_back`` frames earlier from the beam
 saved there, with fresh samples (at most ``max_restarts`` times); a trial that runs out of restarts has
 failed (supplement, "Success rate"). Several trials with different seeds give the success rate. The
-output of a trial is the trajectory of the best end state traced back through the parents, so it is
-one physically simulated motion (not a per-frame argmin, which would jump between branches).
+output of a trial is the path of the saved end state with the least accumulated loss (the sum of L_sam
+along its path, as in public SamCon), traced back through the parents, so it is one physically
+simulated motion (not a per-frame argmin, which would jump between branches).
 
 The simulator enters through :class:`Dynamics` and the sampler through
 :class:`mocon.control.samplers.Sampler`; the neural prior is such a sampler, handed in by the caller
@@ -210,6 +211,7 @@ class Beam:
     losses: np.ndarray  # (K,)
     terms: np.ndarray  # (K, len(TERMS))
     contacts: np.ndarray  # (K, 2)
+    path_costs: np.ndarray  # (K,) sum of the losses along each state's path from frame 0
 
 
 @dataclass
@@ -346,7 +348,9 @@ class Tracker:
         parents = np.concatenate([p[3] for p in pool])
         # keep K states: with fewer survivors, the best ones are repeated
         order = np.resize(order, s.num_saved)
-        return Beam(states[order], parents[order], corr[order], loss[order], terms[order], contacts[order])
+        path = beam.path_costs[parents[order]] + loss[order]
+        o = order
+        return Beam(states[o], parents[o], corr[o], loss[o], terms[o], contacts[o], path)
 
     # ------------------------------------------------------------------------------------- a trial
     def initial_beam(self) -> Beam:
@@ -358,6 +362,7 @@ class Tracker:
             losses=np.zeros(k),
             terms=np.zeros((k, len(TERMS))),
             contacts=np.zeros((k, 2), dtype=bool),
+            path_costs=np.zeros(k),
         )
 
     def run_trial(
@@ -412,7 +417,8 @@ class Tracker:
     def _trace(self, st: TrialState, success: bool) -> TrialResult:
         beams = st.beams
         f = len(beams)
-        idx = int(np.argmin(beams[-1].losses))
+        # the path of least accumulated cost (public SamCon), not the last frame's best state
+        idx = int(np.argmin(beams[-1].path_costs))
         path = np.empty(f, dtype=int)
         for t in range(f - 1, -1, -1):
             path[t] = idx
@@ -452,6 +458,9 @@ class Tracker:
         return TrackResult(out, best, results)
 
 
+BEAM_FIELDS = ("states", "parents", "corrections", "losses", "terms", "contacts", "path_costs")
+
+
 @dataclass
 class TrialState:
     """A trial in progress: the beams of the frames done, the restarts used and the generator state."""
@@ -468,7 +477,7 @@ class TrialState:
             "restarts": np.array(self.restarts),
             "rng": np.array(json.dumps(self.rng)),
         }
-        for name in ("states", "parents", "corrections", "losses", "terms", "contacts"):
+        for name in BEAM_FIELDS:
             arrays[name] = np.stack([getattr(b, name) for b in self.beams])
         with atomic_path(path) as tmp, open(tmp, "wb") as fh:
             np.savez(fh, **arrays)
@@ -477,10 +486,13 @@ class TrialState:
     def load(cls, path: str | os.PathLike[str]) -> TrialState:
         with np.load(path, allow_pickle=False) as z:
             d = {k: z[k] for k in z.files}
-        beams = [
-            Beam(*(d[n][i] for n in ("states", "parents", "corrections", "losses", "terms", "contacts")))
-            for i in range(d["states"].shape[0])
-        ]
+        missing = [n for n in BEAM_FIELDS if n not in d]
+        if missing or d["terms"].shape[-1] != len(TERMS):
+            raise MoconError(
+                f"{path}: a checkpoint of another version (missing {', '.join(missing) or 'loss terms'}); "
+                "delete the checkpoint folder to start the tracking afresh"
+            )
+        beams = [Beam(*(d[n][i] for n in BEAM_FIELDS)) for i in range(d["states"].shape[0])]
         return cls(int(d["seed"]), beams, int(d["restarts"]), json.loads(str(d["rng"])))
 
 
