@@ -23,11 +23,6 @@ ground_reference: stance
 grounding:
   max_height: 0.08       # m: the lower foot is planted when at most this high after the clip shift ...
   max_speed: 0.6         # m/s: ... and its ankle slower than this
-  # Level the sole of a planted foot (either foot, same two tests) tilted less than this before
-  # tracking (mocon.control.grounding.flatten_support_feet): the DeepMimic walk's stance foot stood
-  # 5-15 deg toe-down on an edge of its box, and the simulated foot rocked and slid.
-  flatten_feet: true
-  flatten_max_tilt_deg: 30
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

@@ -37,9 +37,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from mocon import config
-from mocon.body.skeleton import ANKLES, NUM_ACTUATED_DOF, NUM_KEYPOINTS
+from mocon.body.skeleton import NUM_ACTUATED_DOF, NUM_KEYPOINTS
 from mocon.control.grounding import MODES as GROUND_MODES
-from mocon.control.grounding import flatten_support_feet, ground_states, planted
+from mocon.control.grounding import ground_states
 from mocon.control.losses import TERMS, Features, loss_sam, loss_terms, weights_from
 from mocon.control.samplers import ReferenceFrame, Sampler
 from mocon.errors import MoconError
@@ -98,8 +98,6 @@ class TrackSettings:
     ground_reference: str = "none"  # none | clip | stance: set the reference's feet on flat ground
     ground_max_height: float = 0.08  # m, stance grounding: a planted foot is at most this high ...
     ground_max_speed: float = 0.6  # m/s, ... and slower than this (mocon.control.grounding)
-    flatten_feet: bool = False  # level the soles of planted feet tilted less than flatten_max_tilt
-    flatten_max_tilt: float = 0.5  # rad
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
 
     @classmethod
@@ -122,8 +120,6 @@ class TrackSettings:
             ground_max_height=float(c["grounding"]["max_height"]),
             ground_max_speed=float(c["grounding"]["max_speed"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
-            flatten_feet=bool(c["grounding"]["flatten_feet"]),
-            flatten_max_tilt=float(np.radians(c["grounding"]["flatten_max_tilt_deg"])),
         )
         for k, v in overrides.items():
             if v is None:
@@ -266,21 +262,13 @@ class Tracker:
         """Prepare ``motion`` (and its keypoints) for :meth:`run_trial`: 30 Hz, states, grounding, targets."""
         if keypoints is not None and self.camera is None:
             raise MoconError("2D keypoints need a camera (--camera CAMERA.json)")
-        s = self.settings
-        self.ref, self.kp = prepare_reference(motion, s.sampling_hz, keypoints)
-        self.ref_input = self.ref  # the reference at the sampling rate, before its feet are levelled
+        self.ref, self.kp = prepare_reference(motion, self.settings.sampling_hz, keypoints)
         self.ref_states = self.dyn.reference_states(self.ref)
         if not np.isfinite(self.ref_states).all():
             raise MoconError(f"{motion.source}: the reference gives non-finite character states")
         self.ground_shift = np.zeros(self.ref.num_frames)  # (T,) m, added to the reference root height
-        self.sole_tilt = np.zeros((self.ref.num_frames, 2))  # rad, of the reference's feet before levelling
-        lows = self.dyn.foot_lows(self.ref_states) if hasattr(self.dyn, "foot_lows") else None
-        if s.flatten_feet and s.ground_reference != "none" and lows is not None:
-            ankles = self.dyn.features(self.ref_states).joints[:, list(ANKLES)]
-            support = planted(lows, ankles, s.sampling_hz, s.ground_max_height, s.ground_max_speed)
-            self.ref, self.sole_tilt = flatten_support_feet(self.ref, support, s.flatten_max_tilt)
-            self.ref_states = self.dyn.reference_states(self.ref)
-        if lows is not None:  # a backend that can tell where its feet are
+        if hasattr(self.dyn, "foot_lows"):  # a backend that can tell where its feet are
+            s = self.settings
             self.ref_states, self.ground_shift = ground_states(
                 self.dyn, self.ref_states, s.ground_reference, s.ground_max_height,
                 s.ground_max_speed, s.sampling_hz,
