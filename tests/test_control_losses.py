@@ -107,9 +107,13 @@ def test_feet_velocity_and_end_effector_height_terms():
     f = _features(3)
     ref = f[0:1]
     sim = f[[0, 0, 0]]
-    sim.joint_vel = sim.joint_vel.copy()
     sim.joints = sim.joints.copy()
+    ref.joint_vel = ref.joint_vel.copy()
+    ref.joint_vel[0, [7, 8, 10, 11]] = 0.0  # the reference holds its feet still ...
+    ref.joint_vel[0, 11, 0] = 2.0  # ... but the right foot swings: not counted
+    sim.joint_vel = ref.joint_vel[[0, 0, 0]].copy()
     sim.joint_vel[1, 10, :2] += [0.3, 0.4]  # left foot slides at 0.5 m/s
+    sim.joint_vel[:, 11, 0] += 1.0  # swing foot off the reference's
     sim.joint_vel[2, 0, :] += 1.0  # the pelvis is not a support joint
     sim.joints[2, 15, 2] += 0.1  # the head is 10 cm higher
     t = loss_terms(sim, ref)

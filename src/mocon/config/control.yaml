@@ -43,6 +43,9 @@ weights:
   reproj: 0.0001         # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera)
   # Ours (mocon.control.losses): end-effector heights (public SamCon's ee cost) and the horizontal
   # velocity of ankles and feet (a planted foot stays planted).
+  # root orientation, rad^2 (uniform, N=200, K=10, 3 trials: 0 / 5 / 20 walk 48 / 56 / 43 mm, run
+  # 103 / 94 / 82 mm: in tra_pose it is one rotation of 18 and the run's trunk tilted 20-40 deg)
+  root_rot: 20.0
   ee_height: 0.0         # sum_m (z^m - z~^m)^2, m^2
   feet_vel: 0.0          # sum_f ||v^f_xy - v~^f_xy||^2, (m/s)^2
 
@@ -51,8 +54,12 @@ weights:
 default_sampler: cmaes    # what `mocon track` and `mocon demo` use (`mocon capture`: the neural prior)
 samplers:
   # Per-joint half widths w (rad, joint axes x y z; symmetric about zero, 0 = not sampled) of the
-  # sampling distributions, after the public SamCon implementation by a co-author of the paper
-  # (liangpan99/SamCon, samcon/cfg/walk.yml): the legs and the upper back only.
+  # sampling distributions. Legs and upper back after the public SamCon implementation by a co-author
+  # of the paper (liangpan99/SamCon, samcon/cfg/walk.yml); ours: lower back and chest 0.1, shoulders
+  # and elbows 0.2 (uniform, N=1000, K=20, 2 trials, bench/fidelity.py, legs-only -> these: walk
+  # MPJPE 40.1 -> 32.7 mm, punch 1/2 66 mm -> 2/2 44 mm, kick 112 -> 86 mm). The old widths (half
+  # the CMA-ES bounds: +-0.78 rad on every arm and spine axis, knees bent +0.32 rad on average)
+  # tracked the walk at 133 mm (N=200, K=10).
   widths:
     left_hip:       [0.8, 0.2, 0.6]
     left_knee:      [0.2, 0.0, 0.0]
@@ -60,17 +67,17 @@ samplers:
     right_hip:      [0.8, 0.2, 0.6]
     right_knee:     [0.2, 0.0, 0.0]
     right_ankle:    [0.6, 0.4, 0.2]
-    lower_back:     [0.0, 0.0, 0.0]
+    lower_back:     [0.1, 0.1, 0.1]
     upper_back:     [0.1, 0.1, 0.1]
-    chest:          [0.0, 0.0, 0.0]
+    chest:          [0.1, 0.1, 0.1]
     lower_neck:     [0.0, 0.0, 0.0]
     upper_neck:     [0.0, 0.0, 0.0]
     left_clavicle:  [0.0, 0.0, 0.0]
-    left_shoulder:  [0.0, 0.0, 0.0]
-    left_elbow:     [0.0, 0.0, 0.0]
+    left_shoulder:  [0.2, 0.2, 0.2]
+    left_elbow:     [0.2, 0.2, 0.2]
     right_clavicle: [0.0, 0.0, 0.0]
-    right_shoulder: [0.0, 0.0, 0.0]
-    right_elbow:    [0.0, 0.0, 0.0]
+    right_shoulder: [0.2, 0.2, 0.2]
+    right_elbow:    [0.2, 0.2, 0.2]
   uniform:                # Liu et al. 2010: dq ~ U(-scale w, scale w), clipped to the bounds
     scale: 1.0
   gaussian:               # fixed Gaussian, sigma = scale * w, clipped to the bounds
