@@ -99,26 +99,19 @@ def test_weighted_sum_uses_config_weights():
     terms = {t: np.full(2, float(i + 1)) for i, t in enumerate(TERMS)}
     expected = sum(w[t] * (i + 1) for i, t in enumerate(TERMS))
     np.testing.assert_allclose(loss_sam(terms, w), [expected, expected])
-    with pytest.raises(MoconError, match="feet_vel"):
+    with pytest.raises(MoconError, match="root_rot"):
         weights_from({t: 1.0 for t in TERMS[:-1]})
 
 
-def test_feet_velocity_and_end_effector_height_terms():
-    f = _features(3)
-    ref = f[0:1]
-    sim = f[[0, 0, 0]]
-    sim.joints = sim.joints.copy()
-    ref.joint_vel = ref.joint_vel.copy()
-    ref.joint_vel[0, [7, 8, 10, 11]] = 0.0  # the reference holds its feet still ...
-    ref.joint_vel[0, 11, 0] = 2.0  # ... but the right foot swings: not counted
-    sim.joint_vel = ref.joint_vel[[0, 0, 0]].copy()
-    sim.joint_vel[1, 10, :2] += [0.3, 0.4]  # left foot slides at 0.5 m/s
-    sim.joint_vel[:, 11, 0] += 1.0  # swing foot off the reference's
-    sim.joint_vel[2, 0, :] += 1.0  # the pelvis is not a support joint
-    sim.joints[2, 15, 2] += 0.1  # the head is 10 cm higher
-    t = loss_terms(sim, ref)
-    np.testing.assert_allclose(t["feet_vel"], [0.0, 0.25, 0.0], atol=1e-12)
-    np.testing.assert_allclose(t["ee_height"], [0.0, 0.0, 0.01], atol=1e-12)
+def test_root_orientation_term():
+    f = _features(2)
+    sim = f[[0, 0]]
+    sim.rot = sim.rot.copy()
+    sim.rot[1, 0] = f.rot[0, 0] + np.array([0.0, 0.0, 0.2])  # 0.2 rad more about z (small: ~ additive)
+    sim.rot[1, 5] += 1.0  # another joint: not the root's term
+    t = loss_terms(sim, f[0:1])
+    assert t["root_rot"][0] == pytest.approx(0.0, abs=1e-12)
+    assert 0.01 < t["root_rot"][1] < 0.06
 
 
 def test_shape_mismatch_is_a_mocon_error():

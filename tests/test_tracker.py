@@ -165,3 +165,19 @@ def test_stance_grounding_plants_the_support_foot_and_keeps_flight(dyn):
     with pytest.raises(MoconError, match="ground_reference"):
         TrackSettings.from_config(ground_reference="floor")
     assert TrackSettings.from_config(ground_reference=True).ground_reference == "clip"  # YAML true
+
+
+def test_default_sampler_tracks_the_walk_closely(dyn):
+    """With the default widths and costs the physical walk stays close to the clip it tracks (the
+    old bound-scaled uniform box crouched and flailed: 133 mm at N=200, K=10)."""
+    from mocon.eval import metrics
+
+    ref = load_deepmimic("walk", fps=30, body=load_body_model("free")).slice(0, 24)
+    st = TrackSettings.from_config(num_samples=200, num_saved=10)
+    tr = Tracker(dyn, make_sampler("uniform"), st)
+    r = tr.track(ref, seed=0)
+    assert r.best.success
+    sim_j = dyn.features(r.best.states).joints
+    assert metrics.mpjpe(sim_j, tr.ref_feat.joints) < 60.0
+    # upright: the pelvis within 4 cm of the reference's height in every frame (no crouch)
+    assert np.abs(sim_j[:, 0, 2] - tr.ref_feat.joints[:, 0, 2]).max() < 0.04

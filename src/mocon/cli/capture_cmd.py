@@ -10,7 +10,8 @@ import typer
 from mocon.cli.app import app
 from mocon.pipeline.capture import CaptureOptions, CaptureResult
 
-Sampler = Annotated[str, typer.Option(help="prior | cmaes | gaussian | uniform | none (pure PD).")]
+Sampler = Annotated[str | None, typer.Option(
+    help="prior | cmaes | gaussian | uniform | none (pure PD); default: control.yaml's default_sampler.")]
 Prior = Annotated[Path | None, typer.Option(help="Prior weights (default: the shipped ones).")]
 N = Annotated[int | None, typer.Option("-n", help="Samples per frame N (default 1000).")]
 K = Annotated[int | None, typer.Option("-k", help="Saved states K (default 20).")]
@@ -40,7 +41,7 @@ def capture(
     fps: Annotated[float | None, typer.Option(help="Frame rate of inputs that carry none.")] = None,
     max_frames: Annotated[int | None, typer.Option(help="Use only the first frames.")] = None,
     smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,
-    sampler: Sampler = "prior", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
+    sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, sim: Sim = "mujoco", no_render: NoRender = False,
     quiet: Quiet = False,
 ) -> None:  # fmt: skip
@@ -57,13 +58,13 @@ def capture(
 def demo(
     out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")] = DEMO_OUT,
     clip: Annotated[str, typer.Option(help="DeepMimic clip observed by the virtual camera.")] = "walk",
-    sampler: Sampler = "cmaes", prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
+    sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, no_render: NoRender = False, quiet: Quiet = False,
 ) -> None:  # fmt: skip
     """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end.
 
-    The demo tracks with CMA-ES (SamCon) by default: on this clip the shipped neural prior still falls
-    (frame 12 of 39) where CMA-ES tracks the whole walk; ``--sampler prior`` runs the paper's method.
+    The demo tracks with the default sampler of ``control.yaml`` (``default_sampler``); ``--sampler
+    prior`` runs the paper's method with the shipped prior (trained for an earlier tracker).
     """
     from mocon.pipeline.demo import demo as run
 

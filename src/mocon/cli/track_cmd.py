@@ -46,8 +46,10 @@ def track(
         Path | None, typer.Option("--camera", help="Camera JSON (K, R, t, width, height).")
     ] = None,
     sampler: Annotated[
-        str, typer.Option("--sampler", help="uniform | gaussian | cmaes | prior | none (pure PD).")
-    ] = ("uniform"),
+        str | None,
+        typer.Option("--sampler", help="uniform | gaussian | cmaes | prior | none (pure PD); default: "
+                     "control.yaml's default_sampler."),
+    ] = None,
     n: Annotated[int | None, typer.Option("-n", help="Samples per frame (N, default 1000).")] = None,
     k: Annotated[int | None, typer.Option("-k", help="Saved states (K, default 20).")] = None,
     trials: Annotated[int, typer.Option("--trials", help="Independent trials (success rate).")] = 1,
@@ -62,6 +64,7 @@ def track(
     ] = None,
 ) -> None:
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
+    from mocon import config
     from mocon.body import load_body_model
     from mocon.control.dynamics import SimDynamics
     from mocon.control.samplers import make_sampler
@@ -71,6 +74,7 @@ def track(
 
     if trials < 1:
         raise MoconError(f"--trials must be >= 1, got {trials}")
+    sampler = sampler or str(config.load("control")["default_sampler"])
     if (keypoints is None) != (camera is None):
         raise MoconError("--keypoints and --camera go together (the reprojection term needs both)")
     motion = _load_reference(reference)

@@ -41,17 +41,14 @@ weights:
   ban_ee: 10.0           # sum_m ||d^m - d~^m||^2, planar end-effector-to-CoM vectors, m^2
   ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
   reproj: 0.0001         # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera)
-  # Ours (mocon.control.losses): end-effector heights (public SamCon's ee cost) and the horizontal
-  # velocity of ankles and feet (a planted foot stays planted).
-  # root orientation, rad^2 (uniform, N=200, K=10, 3 trials: 0 / 5 / 20 walk 48 / 56 / 43 mm, run
-  # 103 / 94 / 82 mm: in tra_pose it is one rotation of 18 and the run's trunk tilted 20-40 deg)
+  # Ours (mocon.control.losses): the root orientation alone, rad^2 (uniform, N=200, K=10, 3 trials:
+  # 0 / 5 / 20: walk 48 / 56 / 43 mm, run 103 / 94 / 82 mm: in tra_pose it is one rotation of 18 and
+  # the run's trunk tilted 20-40 deg)
   root_rot: 20.0
-  ee_height: 0.0         # sum_m (z^m - z~^m)^2, m^2
-  feet_vel: 0.0          # sum_f ||v^f_xy - v~^f_xy||^2, (m/s)^2
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").
-default_sampler: cmaes    # what `mocon track` and `mocon demo` use (`mocon capture`: the neural prior)
+default_sampler: uniform  # `mocon track`, `capture`, `demo` (N=1000, K=20, walk: uniform 32.7 mm, Gaussian 46.1, CMA-ES 51.3 at 8x the time)
 samplers:
   # Per-joint half widths w (rad, joint axes x y z; symmetric about zero, 0 = not sampled) of the
   # sampling distributions. Legs and upper back after the public SamCon implementation by a co-author

@@ -10,21 +10,16 @@ Terms (paper, Eqs. for L_tra, L_dyn, L_ban, L_reproj, L_sam):
                d^m = (j^m - j^CoM)|_{z=0}                                           (Eq. L_ban)
     L_reproj = sum_k sigma_k ||Pi(j_t)_k - p_{t,k}||^2                               (Eq. L_reproj)
     L_root   = ||log(R_0^T R~_0)||^2, the root orientation alone                    (not in the paper)
-    L_ee     = sum_m (j^m_z - j~^m_z)^2                                            (not in the paper)
-    L_feet   = sum_f [||jdot~^f_xy|| < v_0] ||jdot^f_xy - jdot~^f_xy||^2             (not in the paper)
-               f the ankles and feet, counted where the reference's is planted (slower than v_0)
-    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root, L_ee, L_feet)            (Eq. L_sam)
+    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root)                          (Eq. L_sam)
 
 ``q`` are the rotations of the root and the 17 movable joints (axis-angle); their difference is the
 geodesic angle of ``R(q)^T R(q~)`` (equal to ``||q - q~||`` for small rotations, and free of the
 axis-angle wrap at pi). ``j`` the 24 joint positions, dots their velocities, the end effectors ``m`` are
 :data:`mocon.body.skeleton.END_EFFECTORS` (feet, hands, head). The paper sums the terms with unit weights;
 we keep one weight per squared norm (``config/control.yaml``, ``weights``) so the units (rad^2, m^2,
-(rad/s)^2, (m/s)^2, px^2) can be balanced. Three terms are ours: ``L_root``, the root orientation
-(in L_tra it is one rotation of 18: public SamCon weighs it on its own), ``L_ee``, the end effectors'
-height (public SamCon's end-effector cost), and ``L_feet``, the horizontal velocity of the ankles and feet
-against the reference's, which holds a planted foot still (L_dyn spreads its weight over all 24
-joints, where a sliding stance foot is one joint among many).
+(rad/s)^2, (m/s)^2, px^2) can be balanced. ``L_root`` is ours: the root orientation on its own (in
+L_tra it is one rotation of 18; public SamCon weighs it apart, and the run's trunk tilted 20-40 deg
+without it).
 """
 
 from __future__ import annotations
@@ -34,7 +29,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from mocon.body.skeleton import ANKLES, END_EFFECTORS, FEET, NUM_JOINTS, NUM_KEYPOINTS
+from mocon.body.skeleton import END_EFFECTORS, NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
 
@@ -49,11 +44,7 @@ TERMS: tuple[str, ...] = (
     "ban_com_vel",
     "reproj",
     "root_rot",
-    "ee_height",
-    "feet_vel",
 )
-SUPPORT = ANKLES + FEET  # the joints of L_feet
-PLANTED_SPEED = 0.3  # m/s: a reference support joint slower than this is planted (L_feet)
 
 
 @dataclass
@@ -155,22 +146,6 @@ def loss_ban(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray]:
     return _sq(d_sim, d_ref), _sq(sim.com_vel, _ref(ref.com_vel))
 
 
-def loss_ee_height(sim: Features, ref: Features) -> np.ndarray:
-    """L_ee: sum_m (j^m_z - j~^m_z)^2 over the end effectors, (C,) m^2."""
-    ee = list(END_EFFECTORS)
-    return _sq(sim.joints[:, ee, 2], _ref(ref.joints)[:, ee, 2])
-
-
-def loss_feet_vel(sim: Features, ref: Features, planted_speed: float = PLANTED_SPEED) -> np.ndarray:
-    """L_feet: sum_f ||jdot^f_xy - jdot~^f_xy||^2 over the ankles and feet the reference holds still
-    (horizontal speed below ``planted_speed``, m/s), (C,) (m/s)^2."""
-    f = list(SUPPORT)
-    ref_v = _ref(ref.joint_vel)[:, f, :2]
-    still = np.linalg.norm(ref_v, axis=-1) < planted_speed  # (1, 4)
-    d = (sim.joint_vel[:, f, :2] - ref_v) * still[..., None]
-    return np.sum(d.reshape(d.shape[0], -1) ** 2, axis=1)
-
-
 def loss_reproj(
     keypoints3d: np.ndarray, keypoints2d: np.ndarray, confidence: np.ndarray, camera: Camera
 ) -> np.ndarray:
@@ -220,8 +195,6 @@ def loss_terms(
     terms["dyn_pose"], terms["dyn_joints"] = loss_dyn(sim, ref)
     terms["ban_ee"], terms["ban_com_vel"] = loss_ban(sim, ref)
     terms["root_rot"] = rotation_distance_sq(sim.rot[:, 0], _ref(ref.rot)[:, 0])
-    terms["ee_height"] = loss_ee_height(sim, ref)
-    terms["feet_vel"] = loss_feet_vel(sim, ref)
     if keypoints2d is not None and camera is not None:
         if sim.keypoints is None:
             raise MoconError("L_reproj needs the candidates' 3D keypoints")

@@ -39,7 +39,7 @@ MOTION_SUFFIXES = (".npz", ".pkl", ".pt")
 class CaptureOptions:
     """Everything ``mocon capture`` can be told; defaults are the paper's (``config/*.yaml``)."""
 
-    sampler: str = "prior"
+    sampler: str | None = None  # None: control.yaml's default_sampler
     prior: Path | None = None  # prior weights (default: the shipped ones)
     num_samples: int | None = None  # N (config default 1000)
     num_saved: int | None = None  # K (config default 20)
@@ -181,7 +181,11 @@ def capture(
     from mocon.pipeline.tracking import run_tracking
     from mocon.viz.report import metrics_row
 
-    opts = opts or CaptureOptions()
+    opts = replace(opts or CaptureOptions())
+    if opts.sampler is None:
+        from mocon import config
+
+        opts.sampler = str(config.load("control")["default_sampler"])
     src, out = Path(source), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     reference, track, camera, video = make_reference(src, out, opts)
