@@ -101,6 +101,29 @@ class Motion:
             contacts = self.contacts[nearest]
         return replace(self, poses=poses, trans=trans, fps=float(fps), contacts=contacts)
 
+    def smoothed(self, sigma: float) -> Motion:
+        """The motion low-pass filtered in time by a Gaussian of ``sigma`` seconds (zero phase).
+
+        Translation is filtered per axis; each joint's rotation as its unit quaternion (signs made
+        continuous, filtered per component, renormalised), which for the small angles within a window is
+        the rotation mean. The ends are padded with the end frames. ``sigma = 0`` returns ``self``.
+        """
+        if not (np.isfinite(sigma) and sigma >= 0):
+            raise MoconError(f"smoothing sigma must be a number of seconds >= 0, got {sigma}")
+        if sigma == 0 or self.num_frames < 3:
+            return self
+        from scipy.ndimage import gaussian_filter1d
+
+        s = sigma * self.fps  # frames
+        trans = gaussian_filter1d(self.trans, s, axis=0, mode="nearest")
+        q = Rotation.from_rotvec(self.poses.reshape(-1, 3)).as_quat().reshape(self.num_frames, NUM_JOINTS, 4)
+        flip = np.cumprod(np.where(np.sum(q[1:] * q[:-1], axis=-1) < 0, -1.0, 1.0), axis=0)
+        q[1:] *= flip[..., None]
+        q = gaussian_filter1d(q, s, axis=0, mode="nearest")
+        q /= np.linalg.norm(q, axis=-1, keepdims=True)
+        poses = Rotation.from_quat(q.reshape(-1, 4)).as_rotvec().reshape(self.poses.shape)
+        return replace(self, poses=poses, trans=trans)
+
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write an AMASS-style npz (atomically: a failed write leaves no file)."""
         arrays: dict[str, np.ndarray] = {

@@ -23,6 +23,11 @@ ground_reference: stance
 grounding:
   max_height: 0.08       # m: the lower foot is planted when at most this high after the clip shift ...
   max_speed: 0.6         # m/s: ... and its ankle slower than this
+# Gaussian low-pass of the reference (seconds) before it is tracked (mocon.motion.Motion.smoothed): a
+# fitted reference jitters (the demo's fit: e_S 16 mm, sigma_S 24 mm; its first frame's finite-difference
+# velocity threw the character sideways at 0.8 m/s). make demo: sigma 0 / 0.033 / 0.067 / 0.1 s tracks
+# 19 / 30 / 39 / 39 of 39 frames, e_S 20.5 / 14.6 / 14.4 / 17.5 mm.
+smooth_reference: 0.067
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true
@@ -40,7 +45,10 @@ weights:
   dyn_joints: 0.01       # ||jdot - jdot~||^2, joint linear velocities, (m/s)^2
   ban_ee: 10.0           # sum_m ||d^m - d~^m||^2, planar end-effector-to-CoM vectors, m^2
   ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
-  reproj: 0.0001         # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera)
+  # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera). make demo (uniform, N=1000,
+  # K=20): 1e-4 / 3e-4 / 1e-3: MPJPE 84.2 / 84.5 / 76.2 (fell at frame 35 of 39), e_S 14.4 / 12.9 /
+  # 14.8, e_fz 58.9 / 43.2 / 45.0 mm against the ground truth.
+  reproj: 0.0003
   # Ours (mocon.control.losses): the root orientation alone, rad^2 (uniform, N=200, K=10, 3 trials:
   # 0 / 5 / 20: walk 48 / 56 / 43 mm, run 103 / 94 / 82 mm: in tra_pose it is one rotation of 18 and
   # the run's trunk tilted 20-40 deg)

@@ -99,6 +99,7 @@ class TrackSettings:
     ground_max_height: float = 0.08  # m, stance grounding: a planted foot is at most this high ...
     ground_max_speed: float = 0.6  # m/s, ... and slower than this (mocon.control.grounding)
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
+    smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
 
     @classmethod
     def from_config(cls, **overrides: Any) -> TrackSettings:
@@ -120,6 +121,7 @@ class TrackSettings:
             ground_max_height=float(c["grounding"]["max_height"]),
             ground_max_speed=float(c["grounding"]["max_speed"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
+            smooth_reference=float(c["smooth_reference"]),
         )
         for k, v in overrides.items():
             if v is None:
@@ -263,6 +265,8 @@ class Tracker:
         if keypoints is not None and self.camera is None:
             raise MoconError("2D keypoints need a camera (--camera CAMERA.json)")
         self.ref, self.kp = prepare_reference(motion, self.settings.sampling_hz, keypoints)
+        self.ref_input = self.ref  # at the sampling rate, before smoothing
+        self.ref = self.ref.smoothed(self.settings.smooth_reference)
         self.ref_states = self.dyn.reference_states(self.ref)
         if not np.isfinite(self.ref_states).all():
             raise MoconError(f"{motion.source}: the reference gives non-finite character states")

@@ -209,9 +209,10 @@ def capture(
     finally:
         dyn.close()
     physical = result.motion
-    # the reference as tracked: at the sampling rate, set on the ground like the tracker set it
+    # the kinematic reference at the sampling rate, set on the ground like the tracker set it (as
+    # fitted: the tracker's smoothing of it is part of the physics stage)
     lift = tracker.ground_shift[:, None] * np.array([0.0, 0.0, 1.0])
-    reference30 = replace(tracker.ref, trans=tracker.ref.trans + lift)
+    reference30 = replace(tracker.ref_input, trans=tracker.ref_input.trans + lift)
     files = {"reference": out / "reference.npz", "physical": out / "physical.npz",
              "bvh": out / "physical.bvh", "metrics": out / "metrics.json"}  # fmt: skip
     physical.save(files["physical"])
