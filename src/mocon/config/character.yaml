@@ -85,10 +85,12 @@ mujoco:
   solref: [0.02, 1.0]
   solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
   condim: 6                 # sliding + torsional + rolling friction
-  # Friction: elliptic cone, impratio 10 (MuJoCo's advice against soft-contact slip). Walk, uniform,
-  # N=200, K=10, 3 trials (bench/fidelity.py): pyramidal / 1: MPJPE 88.6 mm, 2/3; elliptic / 10: 48.0, 3/3.
+  # Friction: elliptic cone, impratio > 1 (MuJoCo's advice against soft-contact slip). Walk, uniform,
+  # N=200, K=10, 3 trials (bench/fidelity.py): pyramidal / 1: MPJPE 88.6 mm, 2/3; elliptic / 10: 48.0,
+  # 3/3; N=1000, K=20, 2 trials: elliptic / 1: 39.7, elliptic / 3: 28.2 mm. At 10 the PD stand of
+  # tests/test_character.py blows up (QACC warnings) where 1 and 3 hold it 5 s.
   cone: elliptic            # friction cone: pyramidal | elliptic
-  impratio: 10.0            # friction-to-normal impedance ratio (> 1: harder friction, less creep)
+  impratio: 3.0             # friction-to-normal impedance ratio (> 1: harder friction, less creep)
   torsional_friction: 0.0   # PyBullet's default spinning friction
   # Feet: a foot is in contact when its touch sensor (a box 1 cm larger than the foot) reads force.
   touch_margin: 0.01

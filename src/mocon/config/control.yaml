@@ -23,11 +23,13 @@ ground_reference: stance
 grounding:
   max_height: 0.08       # m: the lower foot is planted when at most this high after the clip shift ...
   max_speed: 0.6         # m/s: ... and its ankle slower than this
-# Gaussian low-pass of the reference (seconds) before it is tracked (mocon.motion.Motion.smoothed): a
-# fitted reference jitters (the demo's fit: e_S 16 mm, sigma_S 24 mm; its first frame's finite-difference
+# Gaussian low-pass of the reference (seconds) before it is tracked (mocon.motion.Motion.smoothed):
+# none for a given reference (mocap: sigma 0.067 s took the run from 2/2 to 0/2 at N=1000, K=20); a
+# reference fitted from 2D keypoints by `mocon capture` gets smooth_fitted_reference. A fitted reference jitters (the demo's fit: e_S 16 mm, sigma_S 24 mm; its first frame's finite-difference
 # velocity threw the character sideways at 0.8 m/s). make demo: sigma 0 / 0.033 / 0.067 / 0.1 s tracks
 # 19 / 30 / 39 / 39 of 39 frames, e_S 20.5 / 14.6 / 14.4 / 17.5 mm.
-smooth_reference: 0.067
+smooth_reference: 0.0
+smooth_fitted_reference: 0.067
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

@@ -181,10 +181,10 @@ def capture(
     from mocon.pipeline.tracking import run_tracking
     from mocon.viz.report import metrics_row
 
+    from mocon import config
+
     opts = replace(opts or CaptureOptions())
     if opts.sampler is None:
-        from mocon import config
-
         opts.sampler = str(config.load("control")["default_sampler"])
     src, out = Path(source), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -196,7 +196,10 @@ def capture(
         n = min(reference.num_frames, track.num_frames)
         reference = reference.slice(0, n)
         kp = Keypoints2D(track.keypoints[:n, :, :2], track.keypoints[:n, :, 2])
-    settings = TrackSettings.from_config(num_samples=opts.num_samples, num_saved=opts.num_saved)
+    # a reference fitted from 2D keypoints jitters: it is low-passed before tracking (control.yaml)
+    smooth = float(config.load("control")["smooth_fitted_reference"]) if track is not None else None
+    settings = TrackSettings.from_config(num_samples=opts.num_samples, num_saved=opts.num_saved,
+                                         smooth_reference=smooth)  # fmt: skip
     meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
             "k": settings.num_saved, "trials": opts.trials, "seed": opts.seed,
             "prior": None if opts.prior is None else str(opts.prior), "sim": opts.sim}  # fmt: skip
