@@ -175,13 +175,12 @@ def capture(
     ground_truth: Motion | None = None,
 ) -> CaptureResult:
     """Run the whole capture of ``source`` into ``out_dir`` (resumable; see the module docstring)."""
+    from mocon import config
     from mocon.control.dynamics import SimDynamics
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.formats.bvh import write_bvh
     from mocon.pipeline.tracking import run_tracking
     from mocon.viz.report import metrics_row
-
-    from mocon import config
 
     opts = replace(opts or CaptureOptions())
     if opts.sampler is None:
