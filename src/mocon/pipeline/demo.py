@@ -4,7 +4,7 @@ A DeepMimic clip (real motion capture shipped in the ``pybullet`` wheel) is the 
 on the ground, posed with FreeBody and seen by a virtual camera (:func:`mocon.kinematic.synthetic.observe`:
 COCO-17 keypoints with pixel noise and random drop-outs), which gives ``observation/keypoints.json``
 and ``observation/camera.json``, the same files a user brings. These are captured by
-:func:`mocon.pipeline.capture.capture` (fit, character, tracking with the neural prior, exports, video,
+:func:`mocon.pipeline.capture.capture` (fit, character, tracking with the default sampler, exports, video,
 report) and the report compares the kinematic reference and the physical result with the ground truth.
 """
 
