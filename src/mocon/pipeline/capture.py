@@ -7,7 +7,7 @@ Stages, each writing its result into the output folder so that a rerun skips wha
    (our npz, WHAM's ``wham_output.pkl``, GVHMR's ``hmr4d_results.pt``) is taken as it is and set on the
    ground (:func:`mocon.kinematic.synthetic.place_on_ground`). SMPL betas cannot be carried onto the
    free body model, so an SMPL motion without SMPL model files is posed with FreeBody's mean shape;
-2. character for the reference's shape and tracking with the sampler (default: control.yaml's default_sampler),
+2. character for the reference's shape and tracking with the sampler (default: ``default_sampler``),
    resumable in ``checkpoint/`` (:mod:`mocon.pipeline.tracking`);
 3. exports: ``physical.npz`` (SMPL layout), ``physical.bvh``, ``diagnostics.npz``/``.csv``,
    ``metrics.json``, ``video.mp4`` (reference and physical side by side; over the video frames for video
