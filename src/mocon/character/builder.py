@@ -110,9 +110,9 @@ def shape_inertia(geom: str, half: np.ndarray, mass: float) -> np.ndarray:
     length ``h`` (:func:`fitted_capsule`), mass split by volume between the cylinder ``m_c`` and the two
     hemispheres ``m_s``: ``I_axis = m_c r^2 / 2 + 2 m_s r^2 / 5``,
     ``I_perp = m_c (r^2 / 4 + h^2 / 3) + m_s (2 r^2 / 5 + h^2 + 3 h r / 4)``.
-    This is what PyBullet's ``loadURDF`` and MuJoCo's ``inertiafromgeom`` compute from a collision
-    shape, so it is the inertia the paper's character had (its table's 0.001 is a URDF placeholder
-    that PyBullet replaces).
+    This is MuJoCo's ``inertiafromgeom``; PyBullet's ``loadURDF`` computes the same for boxes and
+    spheres and takes a capsule's bounding box (1-2x these values), so the paper's character had about
+    the inertia of its shapes (its table's 0.001 is a URDF placeholder that PyBullet replaces).
     """
     h = np.asarray(half, dtype=np.float64)
     if geom == "box":
@@ -221,6 +221,11 @@ def character_from_arrays(
         parent = PARENTS[smpl] if smpl else -1
         offset = rest[smpl] - rest[parent] if parent >= 0 else np.zeros(3)
         geom, mass = str(row["geometry"]), float(row["mass"])
+        if geom not in GEOMETRIES:
+            raise MoconError(
+                f"character config: joint {joint!r} has unknown geometry {geom!r}; "
+                f"expected one of {', '.join(GEOMETRIES)}"
+            )
         inertia = (
             shape_inertia(geom, box_h[smpl], mass)
             if inertia_mode == "shape"
