@@ -22,10 +22,9 @@ import time
 
 import numpy as np
 
-from mocon import config
 from mocon.body import load_body_model
 from mocon.control.dynamics import SimDynamics
-from mocon.control.samplers import make_sampler
+from mocon.control.samplers import default_sampler, make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.eval import metrics
 from mocon.formats.deepmimic import load_deepmimic
@@ -84,7 +83,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args()
-    headline = a.sampler or config.load("control")["default_sampler"]
+    headline = a.sampler or default_sampler()
     print(f"setting: N={a.n} K={a.k} trials={a.trials} threads={a.threads} seed={a.seed}", flush=True)
     print("clip | sampler | success | MPJPE mm | e_S mm | skating (clip) | pen mm | s/frame | restarts")
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)

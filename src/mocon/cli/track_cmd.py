@@ -64,17 +64,16 @@ def track(
     ] = None,
 ) -> None:
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
-    from mocon import config
     from mocon.body import load_body_model
     from mocon.control.dynamics import SimDynamics
-    from mocon.control.samplers import make_sampler
+    from mocon.control.samplers import default_sampler, make_sampler
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.kinematic.camera import Camera
     from mocon.pipeline.tracking import run_tracking
 
     if trials < 1:
         raise MoconError(f"--trials must be >= 1, got {trials}")
-    sampler = sampler or str(config.load("control")["default_sampler"])
+    sampler = sampler or default_sampler()
     if (keypoints is None) != (camera is None):
         raise MoconError("--keypoints and --camera go together (the reprojection term needs both)")
     motion = _load_reference(reference)

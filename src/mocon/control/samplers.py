@@ -303,6 +303,12 @@ class ZeroSampler(Sampler):
 SAMPLERS = ("uniform", "gaussian", "cmaes", "none")
 
 
+def default_sampler() -> str:
+    """The name of the sampler ``mocon track``, ``capture`` and ``demo`` use when none is given
+    (``control.yaml`` ``default_sampler``)."""
+    return str(config.load("control")["default_sampler"])
+
+
 def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
     """A sampler by name with its settings from ``config/control.yaml`` (``samplers.<name>``)."""
     cfg = dict(config.load("control")["samplers"].get(name, {}))

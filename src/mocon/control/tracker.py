@@ -352,9 +352,10 @@ class Tracker:
         parents = np.concatenate([p[3] for p in pool])
         # keep K states: with fewer survivors, the best ones are repeated
         order = np.resize(order, s.num_saved)
-        path = beam.path_costs[parents[order]] + loss[order]
-        o = order
-        return Beam(states[o], parents[o], corr[o], loss[o], terms[o], contacts[o], path)
+        return Beam(
+            states[order], parents[order], corr[order], loss[order], terms[order], contacts[order],
+            beam.path_costs[parents[order]] + loss[order],
+        )
 
     # ------------------------------------------------------------------------------------- a trial
     def initial_beam(self) -> Beam:

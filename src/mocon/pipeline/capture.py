@@ -177,6 +177,7 @@ def capture(
     """Run the whole capture of ``source`` into ``out_dir`` (resumable; see the module docstring)."""
     from mocon import config
     from mocon.control.dynamics import SimDynamics
+    from mocon.control.samplers import default_sampler
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.formats.bvh import write_bvh
     from mocon.pipeline.tracking import run_tracking
@@ -184,7 +185,7 @@ def capture(
 
     opts = replace(opts or CaptureOptions())
     if opts.sampler is None:
-        opts.sampler = str(config.load("control")["default_sampler"])
+        opts.sampler = default_sampler()
     src, out = Path(source), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     reference, track, camera, video = make_reference(src, out, opts)
