@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml scripts/install_sysdeps.sh
 	test -x $(PY) || python3.11 -m venv $(VENV) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet torch==2.13.0
-	$(PY) -m pip install --quiet -e ".[dev,detect]"
+	$(PY) -m pip install --quiet -e ".[dev,detect,cluster]"
 	touch $(STAMP)
 
 demo: $(STAMP)

@@ -3,6 +3,8 @@
 ``MOCON_CONFIG=overlay.yaml`` merges a user's overlay over the shipped files: a mapping from a config
 name to the values that replace the shipped ones (nested mappings merge key by key, anything else
 replaces), e.g. ``{control: {samplers: {uniform: {scale: 0.5}}}}``. Unknown names or keys are an error.
+A process that runs jobs for another (:mod:`mocon.distribute`) is handed that process's overlay with
+:func:`use_overlay`, so a worker on another machine computes with the same settings without the file.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import yaml
 from mocon.errors import MoconError
 
 OVERLAY_ENV = "MOCON_CONFIG"
+_given: dict[str, Any] | None = None  # an overlay handed over by use_overlay; None: read MOCON_CONFIG
 
 
 def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
@@ -32,8 +35,24 @@ def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, 
     return out
 
 
+def use_overlay(data: dict[str, Any] | None) -> None:
+    """Compute with the overlay ``data`` (as :func:`overlay` gave it elsewhere) instead of reading
+    ``MOCON_CONFIG``; ``None`` goes back to the environment variable."""
+    global _given
+    _given = data
+    _overlay.cache_clear()
+    load.cache_clear()
+
+
+def overlay() -> dict[str, Any]:
+    """The overlay in force in this process (``{}`` without one)."""
+    return _overlay()
+
+
 @cache
 def _overlay() -> dict[str, Any]:
+    if _given is not None:
+        return _given
     path = os.environ.get(OVERLAY_ENV)
     if not path:
         return {}
