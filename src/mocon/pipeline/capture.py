@@ -33,6 +33,7 @@ from mocon.motion import Motion
 
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v")
 MOTION_SUFFIXES = (".npz", ".pkl", ".pt")
+KEYPOINT_SUFFIXES = (".json", ".npy")  # and OpenPose folders (mocon.formats.keypoints.read_keypoints)
 
 
 @dataclass

@@ -1,0 +1,102 @@
+"""One job and what became of it; :func:`execute` runs a job wherever it lands (a worker process, a Ray
+task or the calling process itself).
+
+A job is a module-level function called as ``fn(*args, **paths)``: ``paths`` name the files and folders
+it reads and writes, so that a runner without a shared file system can hand it local copies instead
+(:mod:`mocon.distribute.transfer`). Its return value must be small and picklable (a summary, not the
+data: the data are the files). A job that raises fails alone: its error is kept as one line (a
+:class:`~mocon.errors.MoconError`'s message as it is, anything else with its type) and the traceback goes
+to the job's log file.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import socket
+import time
+import traceback
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from mocon import config
+from mocon.errors import MoconError
+
+DONE, FAILED = "done", "failed"
+
+
+@dataclass(frozen=True)
+class Job:
+    """``fn(*args, **paths)`` named ``name``; ``outputs`` are the keys of ``paths`` it writes (files or
+    folders; what it finds there from an earlier run is its resumable state). ``log`` is (key of an output
+    folder, file name) of the log that takes its stdout and stderr; ``cpus`` the CPUs it computes on."""
+
+    name: str
+    fn: Callable[..., Any]
+    args: tuple[Any, ...] = ()
+    paths: Mapping[str, Path] = field(default_factory=dict)
+    outputs: tuple[str, ...] = ()
+    log: tuple[str, str] | None = None
+    cpus: int = 1
+
+    def log_path(self, paths: Mapping[str, Path] | None = None) -> Path | None:
+        """The log file, under ``paths`` (the job's own by default)."""
+        if self.log is None:
+            return None
+        key, name = self.log
+        return Path((paths or self.paths)[key]) / name
+
+
+@dataclass
+class Outcome:
+    """What a job gave: ``status`` done or failed, its return ``value`` or ``error`` (one line),
+    ``seconds`` it ran, the ``host`` it ran on, how its files travelled (``transfer``: local, shared or
+    store) and, for the object store, its packed outputs (``files``, unpacked by the runner)."""
+
+    name: str
+    status: str
+    value: Any = None
+    error: str = ""
+    seconds: float = 0.0
+    host: str = ""
+    transfer: str = "local"
+    files: bytes | None = None
+
+    @classmethod
+    def lost(cls, job: Job, why: str) -> Outcome:
+        """A job whose worker died before it could answer."""
+        return cls(job.name, FAILED, error=why)
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().replace("\n", " ")
+    return text if isinstance(exc, MoconError) else f"{type(exc).__name__}: {text}"
+
+
+def execute(job: Job, overlay: dict[str, Any] | None = None, paths: Mapping[str, Path] | None = None,
+            transfer: str = "local") -> Outcome:  # fmt: skip
+    """Run ``job`` here, on ``paths`` (default: its own) with the driver's config ``overlay``."""
+    paths = dict(job.paths if paths is None else paths)
+    if overlay is not None and overlay != config.overlay():
+        config.use_overlay(overlay)
+    host = socket.gethostname()
+    log = job.log_path(paths)
+    t0 = time.perf_counter()
+    with contextlib.ExitStack() as stack:
+        if log is not None:
+            log.parent.mkdir(parents=True, exist_ok=True)
+            fh = stack.enter_context(open(log, "a", buffering=1, encoding="utf-8"))
+            stamp = datetime.now(UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
+            fh.write(f"mocon job {job.name}: pid {os.getpid()} on {host}, {stamp}, files {transfer}\n")
+            stack.enter_context(contextlib.redirect_stdout(fh))
+            stack.enter_context(contextlib.redirect_stderr(fh))
+        try:
+            value = job.fn(*job.args, **paths)
+        except Exception as exc:  # a job fails alone; its traceback is in its log
+            traceback.print_exc()
+            return Outcome(job.name, FAILED, error=_one_line(exc), seconds=time.perf_counter() - t0,
+                           host=host, transfer=transfer)  # fmt: skip
+    return Outcome(job.name, DONE, value, seconds=time.perf_counter() - t0, host=host, transfer=transfer)
