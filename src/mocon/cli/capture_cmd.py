@@ -1,4 +1,5 @@
-"""``mocon capture INPUT -o OUT`` and ``mocon demo``: the main job (see :mod:`mocon.pipeline.capture`)."""
+"""``mocon capture INPUT... -o OUT`` and ``mocon demo``: the main job (see :mod:`mocon.pipeline.capture`;
+many inputs: :mod:`mocon.pipeline.batch`)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,9 @@ from typing import Annotated
 import typer
 
 from mocon.cli.app import app
+from mocon.cli.where import Ray, Workers, where
+from mocon.errors import MoconError
+from mocon.pipeline.batch import BatchResult
 from mocon.pipeline.capture import CaptureOptions, CaptureResult
 
 Sampler = Annotated[str | None, typer.Option(
@@ -32,10 +36,23 @@ def _report(res: CaptureResult) -> None:
         typer.echo(f"  {name}: {path}")
 
 
+def _report_batch(res: BatchResult) -> None:
+    for r in res.rows:
+        done = r["status"] == "done"
+        shown = f"frames={r['frames']} success_rate={r['success']:.2f}" if done else r["error"]
+        typer.echo(f"{r['name']}: {r['status']} {shown}")
+    files = f"{res.files['summary']}, {res.files['index']}"
+    typer.echo(f"{len(res.rows)} inputs ({res.computed} run now): {files}")
+    if res.failed:
+        raise MoconError(f"{len(res.failed)} of {len(res.rows)} inputs failed; see {res.files['summary']}")
+
+
 @app.command()
 def capture(
-    source: Annotated[Path, typer.Argument(help="Video, keypoint file (kp.json/AlphaPose/OpenPose/COCO), "
-                                                "motion npz, wham_output.pkl or hmr4d_results.pt.")],
+    sources: Annotated[list[Path], typer.Argument(
+        help="Video, keypoint file (kp.json/AlphaPose/OpenPose/COCO), motion npz, wham_output.pkl or "
+             "hmr4d_results.pt; several of them, a folder of them or a .txt list of paths: OUT/<name>/ each."
+    )],
     out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")],
     camera: Annotated[Path | None, typer.Option(help="Camera JSON (K, R, t, width, height).")] = None,
     fps: Annotated[float | None, typer.Option(help="Frame rate of inputs that carry none.")] = None,
@@ -43,15 +60,19 @@ def capture(
     smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,
     sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, sim: Sim = "mujoco", no_render: NoRender = False,
-    quiet: Quiet = False,
+    quiet: Quiet = False, workers: Workers = None, ray: Ray = None,
 ) -> None:  # fmt: skip
-    """Capture a physically plausible motion from SOURCE into OUT."""
+    """Capture a physically plausible motion from each SOURCE into OUT (many: OUT/<name>/ each)."""
+    from mocon.pipeline.batch import capture_batch, is_batch
     from mocon.pipeline.capture import capture as run
 
     opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
                           threads=threads, sim=sim, camera=camera, fps=fps, max_frames=max_frames,
                           smpl_path=smpl_path, render=not no_render, progress=not quiet)  # fmt: skip
-    _report(run(source, out, opts))
+    if is_batch(sources):
+        _report_batch(capture_batch(sources, out, opts, where(workers, ray, threads)))
+    else:
+        _report(run(sources[0], out, opts))
 
 
 @app.command()

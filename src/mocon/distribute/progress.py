@@ -29,8 +29,8 @@ class BatchBar:
         self.counts["done" if outcome.status == DONE else "failed"] += 1
         if outcome.status != DONE and not self.bar.disable:
             self.bar.write(f"{outcome.name}: failed: {outcome.error}", file=sys.stderr)
+        self.bar.set_postfix(self.counts, refresh=False)
         self.bar.update(1)
-        self._show()
 
     def close(self) -> None:
         self.bar.close()
