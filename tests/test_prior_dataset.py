@@ -30,7 +30,7 @@ def test_select_pairs_deterministic_and_in_range():
 def test_writer_resumes_without_redoing_shards(tmp_path):
     ds = small_settings()
     out = tmp_path / "data"
-    r = write_dataset(["walk"], out, pairs=4, seed=0, workers=1, settings=ds, progress=False)
+    r = write_dataset(["walk"], out, pairs=4, seed=0, settings=ds, progress=False)
     assert (r["done"], r["skipped"]) == (2, 0)
     files = sorted(out.glob("shard_*.npz"))
     assert len(files) == 2
@@ -48,18 +48,18 @@ def test_writer_resumes_without_redoing_shards(tmp_path):
 
     mtime0 = os.stat(files[0]).st_mtime_ns
     files[1].unlink()
-    r = write_dataset(["walk"], out, pairs=4, seed=0, workers=1, settings=ds, progress=False)
+    r = write_dataset(["walk"], out, pairs=4, seed=0, settings=ds, progress=False)
     assert (r["done"], r["skipped"]) == (1, 1)
     assert os.stat(files[0]).st_mtime_ns == mtime0  # not rewritten
     again = load_dataset(out)
     for k in SHARD_KEYS:  # the redone shard is the same (seeded per shard)
         np.testing.assert_array_equal(again[k], first[k])
-    r = write_dataset(["walk"], out, pairs=4, seed=0, workers=1, settings=ds, progress=False)
+    r = write_dataset(["walk"], out, pairs=4, seed=0, settings=ds, progress=False)
     assert (r["done"], r["skipped"]) == (0, 2)
     with pytest.raises(MoconError, match="other clips"):
-        write_dataset(["walk"], out, pairs=4, seed=1, workers=1, settings=ds, progress=False)
+        write_dataset(["walk"], out, pairs=4, seed=1, settings=ds, progress=False)
 
 
 def test_unknown_clip(tmp_path):
     with pytest.raises(MoconError, match="unknown DeepMimic clip"):
-        write_dataset(["nope"], tmp_path, pairs=2, workers=1, settings=small_settings(), progress=False)
+        write_dataset(["nope"], tmp_path, pairs=2, settings=small_settings(), progress=False)

@@ -8,6 +8,8 @@ from typing import Annotated
 import typer
 
 from mocon.cli.app import app
+from mocon.cli.where import Ray, Workers, where
+from mocon.errors import MoconError
 
 DEFAULT_OUT = Path("out/eval")
 METHODS_HELP = (
@@ -32,14 +34,21 @@ def eval_(
     seed: Annotated[int, typer.Option(help="Seed of the observations and the first trial.")] = 0,
     threads: Annotated[int, typer.Option(help="Simulation threads.")] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    workers: Workers = None,
+    ray: Ray = None,
 ) -> None:  # fmt: skip
     """Evaluate methods on a benchmark: MPJPE, PA-MPJPE, e_S, sigma_S, e_fz, success, s/frame."""
     from mocon.eval.harness import EvalOptions, eval_dataset
 
-    opts = EvalOptions(size=size, prior=prior, kl_prior=kl_prior, trials=trials, seed=seed, threads=threads)
+    opts = EvalOptions(size=size, prior=prior, kl_prior=kl_prior, trials=trials, seed=seed, threads=threads,
+                       progress=not quiet)  # fmt: skip
     extra = {} if max_sequences is None else {"max_sequences": max_sequences}
     log = None if quiet else (lambda s: typer.echo(s, err=True))
-    rep = eval_dataset(dataset, methods, out, root=root, opts=opts, log=log, **extra)
+    at = where(workers, ray, threads)
+    rep = eval_dataset(dataset, methods, out, root=root, opts=opts, log=log, where=at, **extra)
     typer.echo(rep.markdown)
     typer.echo(rep.csv)
     typer.echo(f"computed {rep.computed} result(s); tables in {rep.files['markdown']}, {rep.files['csv']}")
+    if rep.failed:
+        first = next(iter(rep.failed.items()))
+        raise MoconError(f"{len(rep.failed)} case(s) failed ({first[0]}: {first[1]}); rerun to resume them")

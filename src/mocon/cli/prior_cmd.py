@@ -6,6 +6,7 @@ from typing import Annotated
 import typer
 
 from mocon.cli.app import app
+from mocon.cli.where import Ray, Workers, where
 
 
 @app.command("prior-data")
@@ -14,12 +15,13 @@ def prior_data(
     output: Annotated[Path, typer.Option("-o", "--output", help="Dataset directory (shards, meta.json).")],
     pairs: Annotated[int, typer.Option(help="Number of (state, reference) pairs.")] = 640,
     seed: Annotated[int, typer.Option(help="Seed of the pair choice, noise and CMA-ES.")] = 0,
-    workers: Annotated[int | None, typer.Option(help="Worker processes (default: the CPU count).")] = None,
+    workers: Workers = None,
+    ray: Ray = None,
 ) -> None:
     """Write (state, reference) pairs with CMA-ES pseudo ground truth; a rerun resumes."""
     from mocon.prior.dataset import write_dataset
 
-    r = write_dataset(clips, output, pairs=pairs, seed=seed, workers=workers)
+    r = write_dataset(clips, output, pairs=pairs, seed=seed, where=where(workers, ray, cpus=1))
     typer.echo(
         f"{output}: {r['shards']} shards ({r['done']} written, {r['skipped']} already there); "
         f"mean L_sam of dq=0 {r['zero_loss']:.3f}, of CMA-ES best {r['best_loss']:.3f}"

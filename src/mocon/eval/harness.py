@@ -28,7 +28,9 @@ Output folder (resumable): ``<case>/fit.npz`` / ``fit_nointer.npz`` (+ ``.json``
 kinematic fits shared across methods; ``<case>/<method>.json``, each (case, method) result written
 atomically (a rerun loads it instead of recomputing); ``<case>/<method>_track/`` the tracking checkpoint;
 ``table.md``, ``table.csv`` (one row per method and group) and ``results.csv`` (one row per case and
-method).
+method); ``<case>/log.txt`` the case's own progress. Each case (all its methods) is one job of
+:mod:`mocon.distribute` (this process, local worker processes or Ray tasks); a case that fails is left
+out of the tables and named in :attr:`EvalReport.failed`, the others go on.
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from mocon.distribute import DONE, Job, Outcome, Where, run_jobs
 from mocon.errors import MoconError
 from mocon.eval.embedded import EvalCase
 from mocon.fileio import atomic_path
@@ -105,7 +108,7 @@ class EvalOptions:
     trials: int | None = None
     seed: int = 0
     threads: int = 2
-    progress: bool = False
+    progress: bool = False  # the bar over the cases (each case's own progress goes to its log)
     settings: Size | None = None  # overrides SIZES[size]
 
     def resolved(self) -> Size:
@@ -126,6 +129,7 @@ class EvalReport:
     csv: str
     computed: int  # (case, method) results computed in this run (the rest were loaded)
     files: dict[str, Path] = field(default_factory=dict)
+    failed: dict[str, str] = field(default_factory=dict)  # case -> error of the cases that failed
 
 
 def parse_methods(spec: str | Iterable[str]) -> list[Method]:
@@ -262,11 +266,12 @@ def accuracy(case: EvalCase, pred24: np.ndarray) -> dict[str, float | None]:
     return out
 
 
-def run_case(case: EvalCase, method: Method, out: Path, opts: EvalOptions) -> tuple[dict[str, Any], bool]:
-    """One (case, method) result, loaded from ``out/<case>/<method>.json`` when it is there.
-    Returns (result, computed now)."""
+def run_case(
+    case: EvalCase, method: Method, directory: Path, opts: EvalOptions
+) -> tuple[dict[str, Any], bool]:
+    """One (case, method) result, loaded from ``directory/<method>.json`` (``directory``: the case's
+    folder) when it is there. Returns (result, computed now)."""
     size = opts.resolved()
-    directory = out / _safe(case.name)
     path = directory / f"{method.id}.json"
     if path.is_file():
         return json.loads(path.read_text()), False
@@ -392,6 +397,13 @@ def results_csv(results: list[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
+def case_job(
+    case: EvalCase, methods: list[Method], opts: EvalOptions, *, out: Path
+) -> list[tuple[dict[str, Any], bool]]:
+    """Every method on one case into its folder ``out`` (the job of one case)."""
+    return [run_case(case, m, out, opts) for m in methods]
+
+
 def evaluate(
     cases: list[EvalCase],
     methods: list[Method],
@@ -399,29 +411,39 @@ def evaluate(
     opts: EvalOptions | None = None,
     title: str = "evaluation",
     log: Callable[[str], None] | None = None,
+    where: Where | None = None,
 ) -> EvalReport:
-    """Run every method on every case into ``out_dir`` (resumable) and write the tables."""
+    """Run every method on every case into ``out_dir`` (resumable), the cases ``where`` says (default:
+    one after the other here), and write the tables."""
     opts = opts or EvalOptions()
     opts.resolved()
-    out = Path(out_dir)
+    out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    results, computed = [], 0
-    for case in cases:
-        for m in methods:
-            t0 = time.perf_counter()
-            r, fresh = run_case(case, m, out, opts)
-            computed += int(fresh and "unavailable" not in r)
-            results.append(r)
-            if log is not None:
-                state = r.get("unavailable") or (f"{time.perf_counter() - t0:.1f} s" if fresh else "resumed")
-                log(f"{case.name} {m.id}: {state}")
+    job_opts = replace(opts, progress=True)  # a case's stage bars go to its log
+    jobs = [Job(_safe(c.name), case_job, (c, methods, job_opts), {"out": out / _safe(c.name)},
+                outputs=("out",), log=("out", "log.txt"), cpus=opts.threads) for c in cases]  # fmt: skip
+
+    def logged(job: Job, outcome: Outcome) -> None:
+        if log is None:
+            return
+        if outcome.status != DONE:
+            log(f"{job.name}: failed: {outcome.error}")
+            return
+        for r, fresh in outcome.value:
+            log(f"{r['case']} {r['method']}: {r.get('unavailable') or ('computed' if fresh else 'resumed')}")
+
+    outcomes = run_jobs(jobs, where or Where(), out, logged, desc="eval cases", progress=opts.progress)
+    done = [pair for o in outcomes if o.status == DONE for pair in o.value]
+    results = [r for r, _ in done]
+    computed = sum(int(fresh and "unavailable" not in r) for r, fresh in done)
+    failed = {c.name: o.error for c, o in zip(cases, outcomes, strict=True) if o.status != DONE}
     tables = aggregate(results, methods)
     md, table_csv = to_markdown(tables, title), to_csv(tables)
     files = {"markdown": out / "table.md", "csv": out / "table.csv", "results": out / "results.csv"}
     for key, text in (("markdown", md), ("csv", table_csv), ("results", results_csv(results))):
         with atomic_path(files[key]) as tmp:
             tmp.write_text(text)
-    return EvalReport(results, tables, md, table_csv, computed, files)
+    return EvalReport(results, tables, md, table_csv, computed, files, failed)
 
 
 def eval_dataset(
@@ -431,6 +453,7 @@ def eval_dataset(
     root: str | Path | None = None,
     opts: EvalOptions | None = None,
     log: Callable[[str], None] | None = None,
+    where: Where | None = None,
     **dataset_options: Any,
 ) -> EvalReport:
     """``mocon eval``: the cases of ``dataset`` ('embedded' or a benchmark under ``root``) x ``methods``."""
@@ -449,4 +472,4 @@ def eval_dataset(
         if root is None:
             raise MoconError(f"dataset {dataset!r} needs --root (the folder holding its files)")
         cases = dataset_cases(dataset, root, opts.size, seed=opts.seed, **dataset_options)
-    return evaluate(cases, ms, out_dir, opts, title=f"{dataset} ({opts.size})", log=log)
+    return evaluate(cases, ms, out_dir, opts, title=f"{dataset} ({opts.size})", log=log, where=where)

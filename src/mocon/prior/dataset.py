@@ -25,9 +25,10 @@ Output: ``DIR/meta.json`` (clips, pairs, seed, settings) and ``DIR/shard_XXXXX.n
 base targets, ``ref_joints``
 (P, 24, 3) world joints of the reference, ``mu``/``std``/``best`` (P, 51), ``zero_loss`` (L_sam of
 ``dq = 0``), ``best_loss``, ``mean_loss`` (L_sam at the final mean), ``clip``, ``frame``. Shards are
-written atomically and a rerun skips the ones that exist, so an interrupted run resumes. Shards run in
-parallel worker processes (one simulator each); the pairs and each shard's noise and CMA-ES seeds
-depend only on the seed and the shard index, so the result does not depend on the worker count.
+written atomically and a rerun skips the ones that exist, so an interrupted run resumes. Each shard is one
+job of :mod:`mocon.distribute` (this process, local worker processes or Ray tasks; one simulator per
+worker); the pairs and each shard's noise and CMA-ES seeds depend only on the seed and the shard index,
+so the result does not depend on where the shards ran. A shard that fails does not stop the others.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF
 from mocon.control.losses import Features, loss_sam, loss_terms, weights_from
 from mocon.control.samplers import CMAESSampler, ReferenceFrame, correction_bounds
+from mocon.distribute import DONE, Job, Where, run_jobs
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.sim.state import Q_DIM
@@ -207,7 +209,6 @@ def add_noise(states: np.ndarray, noise: dict[str, float], rng: np.random.Genera
 class ShardJob:
     index: int
     pairs: list[tuple[str, int]]
-    path: str
     seed: int
     settings: dict[str, Any]
 
@@ -222,8 +223,8 @@ def _worker_dynamics() -> Any:
     return _WORKER["dyn"]
 
 
-def run_shard(job: ShardJob) -> dict[str, float]:
-    """Compute and atomically write one shard; returns summary numbers."""
+def run_shard(job: ShardJob, *, path: Path) -> dict[str, float]:
+    """Compute and atomically write one shard to ``path``; returns summary numbers."""
     dyn = _worker_dynamics()
     cache = _WORKER["clips"]
     ds = job.settings
@@ -249,7 +250,7 @@ def run_shard(job: ShardJob) -> dict[str, float]:
         "clip": np.array([c for c, _ in job.pairs]),
         "frame": np.array([t for _, t in job.pairs]),
     }
-    with atomic_path(job.path) as tmp, open(tmp, "wb") as fh:
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
     return {"zero": float(np.mean(np.minimum(gt["zero_loss"], 1e6))), "best": float(np.mean(gt["best_loss"]))}
 
@@ -267,11 +268,12 @@ def write_dataset(
     out_dir: str | os.PathLike[str],
     pairs: int,
     seed: int = 0,
-    workers: int | None = None,
+    where: Where | None = None,
     settings: dict[str, Any] | None = None,
     progress: bool = True,
 ) -> dict[str, Any]:
-    """Write (or resume) a prior dataset; returns ``{"done": shards computed, "skipped": ..., ...}``."""
+    """Write (or resume) a prior dataset; returns ``{"done": shards computed, "skipped": ..., ...}``.
+    The shards run ``where`` says (default: one after the other here)."""
     from mocon.formats.deepmimic import read_clip
 
     if pairs < 1:
@@ -281,7 +283,7 @@ def write_dataset(
     control = config.load("control")  # the tracker's conventions, recorded with the data
     ds.setdefault("target_lead", float(control.get("target_lead", 0.0)))
     ds.setdefault("ground_reference", bool(control.get("ground_reference", False)))
-    out = Path(out_dir)
+    out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     meta = {"clips": names, "pairs": int(pairs), "seed": int(seed), "settings": ds}
     meta_path = out / "meta.json"
@@ -303,26 +305,16 @@ def write_dataset(
         if path.is_file() and _shard_ok(path):
             skipped += 1
             continue
-        jobs.append(ShardJob(i, chosen[start : start + size], str(path), int(seed), ds))
-    workers = max(1, min(os.cpu_count() or 1, len(jobs)) if workers is None else int(workers))
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(jobs), desc="prior-data shards", unit="shard", disable=not progress)
-    stats = []
-    try:
-        if workers <= 1 or len(jobs) <= 1:
-            for job in jobs:
-                stats.append(run_shard(job))
-                bar.update(1)
-        else:
-            import multiprocessing as mp
-
-            with mp.get_context("spawn").Pool(workers) as pool:
-                for st in pool.imap_unordered(run_shard, jobs):
-                    stats.append(st)
-                    bar.update(1)
-    finally:
-        bar.close()
+        shard = ShardJob(i, chosen[start : start + size], int(seed), ds)
+        jobs.append(Job(path.stem, run_shard, (shard,), {"path": path}, outputs=("path",)))
+    outcomes = run_jobs(jobs, where or Where(), out, skipped=skipped, desc="prior-data shards",
+                        progress=progress)  # fmt: skip
+    failed = [o for o in outcomes if o.status != DONE]
+    if failed:
+        first = failed[0]
+        raise MoconError(f"{out}: {len(failed)} of {len(jobs)} shards failed ({first.name}: {first.error}); "
+                         "rerun to resume")  # fmt: skip
+    stats = [o.value for o in outcomes]
     return {
         "done": len(jobs),
         "skipped": skipped,
