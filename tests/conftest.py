@@ -1,5 +1,5 @@
 """Fixtures and helpers shared by the test modules: the default body model, its physical character,
-and standing under PD."""
+standing under PD, and a local Ray instance."""
 
 import numpy as np
 import pytest
@@ -17,6 +17,16 @@ def body():
 @pytest.fixture(scope="session")
 def char(body):
     return build_character(body)
+
+
+@pytest.fixture(scope="session")
+def local_ray():
+    """Ray on this machine with 2 CPUs (loopback only), shared by the tests that distribute jobs."""
+    import ray
+
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
 
 
 def stand(sim, seconds: float) -> np.ndarray:

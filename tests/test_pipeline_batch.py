@@ -11,7 +11,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import ray
 
 from mocon import config
 from mocon.body import load_body_model
@@ -43,13 +42,6 @@ def overlay(tmp_path_factory):
     yield path
     os.environ.pop(config.OVERLAY_ENV, None)
     config.use_overlay(None)
-
-
-@pytest.fixture(scope="module")
-def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield
-    ray.shutdown()
 
 
 def _keypoints(folder: Path, clip: str, frames: int) -> Path:
@@ -187,7 +179,7 @@ def test_cli_captures_a_folder_and_a_list_and_reports_failures(tmp_path, capsys)
     for clip in ("walk", "run"):
         place_on_ground(load_deepmimic(clip, fps=30.0).slice(0, 6), body).save(folder / f"{clip}.npz")
     args = ["--sampler", "uniform", "-n", "24", "-k", "3", "--threads", "1", "--no-render", "--quiet"]
-    assert main(["capture", str(folder), "-o", str(tmp_path / "a"), *args]) == 0
+    assert main(["capture", str(folder), "-o", str(tmp_path / "a"), *args, "--workers", "1"]) == 0
     assert [r["status"] for r in _summary(tmp_path / "a").values()] == ["done", "done"]
     listing = tmp_path / "inputs.txt"
     listing.write_text("# two motions and a missing file\nmotions/walk.npz\nmotions/run.npz\nnope.mp4\n")

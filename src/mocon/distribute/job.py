@@ -6,7 +6,8 @@ it reads and writes, so that a runner without a shared file system can hand it l
 (:mod:`mocon.distribute.transfer`). Its return value must be small and picklable (a summary, not the
 data: the data are the files). A job that raises fails alone: its error is kept as one line (a
 :class:`~mocon.errors.MoconError`'s message as it is, anything else with its type) and the traceback goes
-to the job's log file.
+to the job's log file. A job computes on ``cpus`` torch threads wherever it runs (torch's sums are
+ordered by its thread count, so that the last bits of a result do not depend on where it ran).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ import os
 import socket
 import time
 import traceback
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -76,6 +77,18 @@ def _one_line(exc: BaseException) -> str:
     return text if isinstance(exc, MoconError) else f"{type(exc).__name__}: {text}"
 
 
+@contextlib.contextmanager
+def _torch_threads(n: int) -> Iterator[None]:
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(max(1, n))
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)
+
+
 def execute(job: Job, overlay: dict[str, Any] | None = None, paths: Mapping[str, Path] | None = None,
             transfer: str = "local") -> Outcome:  # fmt: skip
     """Run ``job`` here, on ``paths`` (default: its own) with the driver's config ``overlay``."""
@@ -86,6 +99,7 @@ def execute(job: Job, overlay: dict[str, Any] | None = None, paths: Mapping[str,
     log = job.log_path(paths)
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
+        stack.enter_context(_torch_threads(job.cpus))
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
             fh = stack.enter_context(open(log, "a", buffering=1, encoding="utf-8"))
