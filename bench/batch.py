@@ -1,0 +1,88 @@
+"""Speed-up of a capture batch on 2 workers (local processes, Ray tasks) against the same batch serially.
+
+Four short keypoint inputs (DeepMimic clips seen by a virtual camera, as ``mocon demo`` makes them) are
+captured by :func:`mocon.pipeline.batch.capture_batch` three times in one run, each into a fresh folder:
+serially in this process, on ``--workers`` local processes and as Ray tasks on a local Ray instance of
+``--workers`` CPUs. Each job computes on 1 thread, so 2 workers can use 2 cores; the parallel timings
+include starting the workers (imports), the Ray timing not Ray's own start. The results are checked
+to be the same files in the three modes.
+
+    python bench/batch.py [--frames 30] [-n 200] [-k 10] [--workers 2]
+Last line: name=value pairs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mocon.body import load_body_model
+from mocon.distribute import Where
+from mocon.formats.deepmimic import load_deepmimic
+from mocon.formats.keypoints import write_kp_json
+from mocon.kinematic.synthetic import observe, place_on_ground
+from mocon.motion import Motion
+from mocon.pipeline.batch import capture_batch
+from mocon.pipeline.capture import CaptureOptions
+
+CLIPS = ("walk", "run", "kick", "jump")
+
+
+def _inputs(folder: Path, frames: int) -> list[Path]:
+    body = load_body_model("free")
+    paths = []
+    for clip in CLIPS:
+        truth = place_on_ground(load_deepmimic(clip, fps=30.0).slice(0, frames), body)
+        paths.append(folder / f"{clip}.json")
+        write_kp_json(paths[-1], observe(truth, body, seed=0).track())
+    return paths
+
+
+def _timed(inputs: list[Path], out: Path, opts: CaptureOptions, where: Where) -> float:
+    t0 = time.perf_counter()
+    res = capture_batch(inputs, out, opts, where)
+    seconds = time.perf_counter() - t0
+    if res.failed:
+        raise SystemExit(f"{out}: {[(r['name'], r['error']) for r in res.failed]}")
+    return seconds
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--frames", type=int, default=30)
+    ap.add_argument("-n", type=int, default=200)
+    ap.add_argument("-k", type=int, default=10)
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args()
+    import ray
+
+    opts = CaptureOptions(sampler="uniform", num_samples=a.n, num_saved=a.k, threads=1, render=False,
+                          progress=False)  # fmt: skip
+    with tempfile.TemporaryDirectory(prefix="mocon-bench-batch-") as tmp:
+        root = Path(tmp)
+        inputs = _inputs(root, a.frames)
+        serial = _timed(inputs, root / "serial", opts, Where())
+        local = _timed(inputs, root / "local", opts, Where(workers=a.workers))
+        ray.init(num_cpus=a.workers, include_dashboard=False, log_to_driver=False)
+        on_ray = _timed(inputs, root / "ray", opts, Where(ray="auto"))
+        ray.shutdown()
+        for p in inputs:
+            want = Motion.load(root / "serial" / p.stem / "physical.npz").poses
+            for mode in ("local", "ray"):
+                got = Motion.load(root / mode / p.stem / "physical.npz").poses
+                if not np.array_equal(got, want):
+                    raise SystemExit(f"{mode}/{p.stem}: not the serial result")
+    print(f"{len(inputs)} inputs x {a.frames} frames, N={a.n} K={a.k}: serial {serial:.1f} s, "
+          f"{a.workers} local workers {local:.1f} s ({serial / local:.2f}x), "
+          f"Ray on {a.workers} CPUs {on_ray:.1f} s ({serial / on_ray:.2f}x); same results")  # fmt: skip
+    print(f"inputs={len(inputs)} frames={a.frames} workers={a.workers} serial_s={serial:.2f} "
+          f"local_s={local:.2f} ray_s={on_ray:.2f} speedup_local={serial / local:.2f} "
+          f"speedup_ray={serial / on_ray:.2f}")
+
+
+if __name__ == "__main__":
+    main()
