@@ -9,6 +9,7 @@ from mocon.control.losses import (
     loss_ban,
     loss_reproj,
     loss_sam,
+    loss_slide,
     loss_terms,
     loss_tra,
     rotation_distance_sq,
@@ -53,9 +54,21 @@ def test_tra_hand_computed():
     sim.rot[0, 0] = 0.0
     ref.rot = ref.rot.copy()
     ref.rot[0] = [0.0, 0.0, 0.2]  # root differs by 0.2 rad about z
-    pose, joints = loss_tra(sim, ref)
+    pose, joints, root = loss_tra(sim, ref)
     np.testing.assert_allclose(joints, [0.25])
+    np.testing.assert_allclose(root, [0.0], atol=1e-12)
     np.testing.assert_allclose(pose, [0.04], rtol=1e-9)
+
+
+def test_tra_splits_pose_from_position():
+    """A body shifted as a whole costs only the root term; a bent limb only the root-relative one."""
+    ref = _features(1)[0]
+    sim = _features(1)[np.array([0, 0])]
+    sim.joints = sim.joints.copy()
+    sim.joints[0] += [0.1, -0.2, 0.0]  # the whole body moved by sqrt(0.05) m
+    _, joints, root = loss_tra(sim, ref)
+    np.testing.assert_allclose(joints, [0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(root, [0.05, 0.0], atol=1e-12)
 
 
 def test_rotation_distance_is_geodesic_and_wraps():
@@ -99,7 +112,7 @@ def test_weighted_sum_uses_config_weights():
     terms = {t: np.full(2, float(i + 1)) for i, t in enumerate(TERMS)}
     expected = sum(w[t] * (i + 1) for i, t in enumerate(TERMS))
     np.testing.assert_allclose(loss_sam(terms, w), [expected, expected])
-    with pytest.raises(MoconError, match="root_rot"):
+    with pytest.raises(MoconError, match=TERMS[-1]):
         weights_from({t: 1.0 for t in TERMS[:-1]})
 
 
@@ -112,6 +125,22 @@ def test_root_orientation_term():
     t = loss_terms(sim, f[0:1])
     assert t["root_rot"][0] == pytest.approx(0.0, abs=1e-12)
     assert 0.01 < t["root_rot"][1] < 0.06
+
+
+def test_slide_counts_only_planted_feet_and_horizontal_motion():
+    f = _features(1)
+    start = f.joints[0]
+    sim = f[[0, 0, 0]]
+    sim.joints = np.repeat(start[None], 3, axis=0)
+    sim.joints[1, 10, 0] += 0.03  # left toes slid 3 cm
+    sim.joints[2, 11, 2] += 0.05  # right toes lifted 5 cm: not a slide
+    starts = np.repeat(start[None], 3, axis=0)
+    both = loss_slide(sim.joints, starts, np.array([True, True]))
+    np.testing.assert_allclose(both, [0.0, 0.03**2, 0.0], atol=1e-12)
+    right_only = loss_slide(sim.joints, starts, np.array([False, True]))
+    np.testing.assert_allclose(right_only, [0.0, 0.0, 0.0], atol=1e-12)
+    t = loss_terms(sim, f[0:1], start=starts, planted=np.array([True, False]))
+    np.testing.assert_allclose(t["foot_slide"], [0.0, 0.03**2, 0.0], atol=1e-12)
 
 
 def test_shape_mismatch_is_a_mocon_error():

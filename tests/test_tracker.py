@@ -167,6 +167,20 @@ def test_stance_grounding_plants_the_support_foot_and_keeps_flight(dyn):
     assert TrackSettings.from_config(ground_reference=True).ground_reference == "clip"  # YAML true
 
 
+def test_planted_feet_are_the_reference_support_feet(dyn):
+    """The feet the foot_slide term keeps in place: in the walk one foot supports the body in most
+    frames and stays put there, in the jump's flight none is planted."""
+    tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config())
+    tr.setup(load_deepmimic("walk", fps=30, body=dyn.body), None)
+    toes = tr.ref_feat.joints[:, [10, 11], :2]
+    assert tr.planted.shape == (tr.num_frames, 2) and tr.planted.any(axis=1).mean() > 0.8
+    moved = np.linalg.norm(np.gradient(toes, axis=0), axis=-1)  # m per frame
+    assert moved[tr.planted].max() < 0.2 / 30 and moved[~tr.planted].max() > 0.02
+    tr.setup(load_deepmimic("jump", fps=30, body=dyn.body), None)
+    lows = dyn.foot_lows(tr.ref_states)
+    assert not tr.planted[lows.min(axis=1) > 0.05].any() and tr.planted[:10].all()
+
+
 def test_default_sampler_tracks_the_walk_closely(dyn):
     """With the default widths and costs the physical walk stays close to the clip it tracks (the
     old bound-scaled uniform box crouched and flailed: 133 mm at N=200, K=10)."""

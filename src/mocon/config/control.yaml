@@ -23,6 +23,9 @@ ground_reference: stance
 grounding:
   max_height: 0.08       # m: the lower foot is planted when at most this high after the clip shift ...
   max_speed: 0.6         # m/s: ... and its ankle slower than this
+planted:                 # a reference foot the foot_slide term keeps in place (after grounding)
+  max_height: 0.02       # m: its lowest point at most this high ...
+  max_speed: 0.2         # m/s: ... and its ankle and toes slower than this horizontally
 # Gaussian low-pass of the reference (seconds) before it is tracked (mocon.motion.Motion.smoothed):
 # none for a given reference (mocap: sigma 0.067 s took the run from 2/2 to 0/2 at N=1000, K=20); a
 # reference fitted from 2D keypoints by `mocon capture` gets smooth_fitted_reference. A fitted reference jitters (the demo's fit: e_S 16 mm, sigma_S 24 mm; its first frame's finite-difference
@@ -38,7 +41,7 @@ escalate_restarts: true
 # comparable: rad^2, m^2, (rad/s)^2, (m/s)^2, px^2). Each term is a sum over joints of squared norms.
 weights:
   tra_pose: 1.0          # ||q - q~||^2, geodesic angle per joint (root orientation + 17 movable), rad^2
-  tra_joints: 10.0       # ||j - j~||^2 over the 24 joints, m^2
+  tra_joints: 10.0       # sum_j ||(j - r) - (j~ - r~)||^2 over the 24 joints, root-relative, m^2
   # The velocity terms are down-weighted: at 0.01 / 0.1 the (noisy, per-sample) joint angular
   # velocities of the sampled arms and spine dominated L_sam on the walk (raw L_dyn_pose 300-12000
   # (rad/s)^2, i.e. 3-120 weighted against 1-37 for tra_joints) and the search tracked velocities, not
@@ -55,6 +58,14 @@ weights:
   # 0 / 5 / 20: walk 48 / 56 / 43 mm, run 103 / 94 / 82 mm: in tra_pose it is one rotation of 18 and
   # the run's trunk tilted 20-40 deg)
   root_rot: 20.0
+  # ||r - r~||^2, the root (pelvis) position, m^2. The paper's world ||j - j~||^2 weighs it ~24x the
+  # joint weight (240 here): a character that lags drags its stance foot forward to catch up. Uniform,
+  # N=1000, K=20, 2 trials (bench/fidelity.py), world term (w 10) -> split (10 / tra_root 5): walk
+  # 2/2 33.3 -> 2/2 25.5 mm, e_S 9.5 -> 8.5; run 0/2 78 -> 2/2 78; jump 0/2 56 -> 0/2 57; kick 0/2
+  # 103 -> 0/2 89; punch 2/2 55 -> 2/2 33 mm.
+  tra_root: 5.0
+  # sum over reference-planted feet of ||dj_xy||^2, ankle and toes, over the frame (m^2; ours)
+  foot_slide: 0.0
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").
@@ -87,6 +98,8 @@ samplers:
     right_elbow:    [0.2, 0.2, 0.2]
   uniform:                # Liu et al. 2010: dq ~ U(-scale w, scale w), clipped to the bounds
     scale: 1.0
+    follow: false         # centred on the correction that produced the start state (random walk;
+                          # N=200, K=10, 1 trial: walk / jump lag grows 2x faster than with false)
   gaussian:               # fixed Gaussian, sigma = scale * w, clipped to the bounds
     scale: 0.5
     follow: true          # centred on the correction that produced the start state (random walk)

@@ -56,6 +56,20 @@ def stance_shift(
     return np.maximum(np.interp(np.arange(t), frames, -low[frames]), -low)
 
 
+def planted_feet(
+    lows: np.ndarray, feet: np.ndarray, fps: float, max_height: float, max_speed: float
+) -> np.ndarray:
+    """(T, 2) True where a foot of the (grounded) reference is planted: its lowest point ``lows``
+    (T, 2) within ``max_height`` of the ground and its joints ``feet`` (T, 2, J, 3) (ankle, toes)
+    moving horizontally slower than ``max_speed`` (central differences)."""
+    feet = np.asarray(feet, dtype=np.float64)
+    if feet.shape[0] < 2:
+        return np.asarray(lows) < max_height
+    vel = np.gradient(feet[..., :2], 1.0 / fps, axis=0)  # (T, 2, J, 2)
+    speed = np.linalg.norm(vel, axis=-1).max(axis=-1)
+    return (np.asarray(lows) < max_height) & (speed < max_speed)
+
+
 def ground_states(
     dyn: Any,
     states: np.ndarray,

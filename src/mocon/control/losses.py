@@ -10,7 +10,8 @@ Terms (paper, Eqs. for L_tra, L_dyn, L_ban, L_reproj, L_sam):
                d^m = (j^m - j^CoM)|_{z=0}                                           (Eq. L_ban)
     L_reproj = sum_k sigma_k ||Pi(j_t)_k - p_{t,k}||^2                               (Eq. L_reproj)
     L_root   = ||log(R_0^T R~_0)||^2, the root orientation alone                    (not in the paper)
-    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root)                          (Eq. L_sam)
+    L_slide  = sum_{f planted} sum_{i in f} ||(j_i - j^0_i)|_xy||^2                  (not in the paper)
+    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root, L_slide)                 (Eq. L_sam)
 
 ``q`` are the rotations of the root and the 17 movable joints (axis-angle); their difference is the
 geodesic angle of ``R(q)^T R(q~)`` (equal to ``||q - q~||`` for small rotations, and free of the
@@ -19,7 +20,13 @@ axis-angle wrap at pi). ``j`` the 24 joint positions, dots their velocities, the
 we keep one weight per squared norm (``config/control.yaml``, ``weights``) so the units (rad^2, m^2,
 (rad/s)^2, (m/s)^2, px^2) can be balanced. ``L_root`` is ours: the root orientation on its own (in
 L_tra it is one rotation of 18; public SamCon weighs it apart, and the run's trunk tilted 20-40 deg
-without it).
+without it). L_tra's joint term is split at the root, ``||j - j~||^2 ~ sum_j ||(j_j - r) - (j~_j -
+r~)||^2 + 24 ||r - r~||^2`` (cross terms aside), so that the pose and where the body is are weighed
+apart (``tra_joints``, ``tra_root``): with the world term alone a character that lags the reference
+by 5-10 cm (a slower gait, a weaker push-off) lowers the loss most by dragging its stance foot
+forward, and a run or kick that falls behind is lost. ``L_slide`` is ours too: how far a foot that
+the reference keeps planted (:func:`mocon.control.grounding.planted_feet`) slid over the frame,
+``j^0`` the joints of the start state.
 """
 
 from __future__ import annotations
@@ -29,11 +36,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from mocon.body.skeleton import END_EFFECTORS, NUM_JOINTS, NUM_KEYPOINTS
+from mocon.body.skeleton import ANKLES, END_EFFECTORS, FEET, NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
 
 NUM_ROT = 18  # root orientation + 17 movable joints
+FOOT_JOINTS = tuple(zip(ANKLES, FEET, strict=True))  # (ankle, toes) of the left and right foot
 
 TERMS: tuple[str, ...] = (
     "tra_pose",
@@ -44,6 +52,8 @@ TERMS: tuple[str, ...] = (
     "ban_com_vel",
     "reproj",
     "root_rot",
+    "tra_root",
+    "foot_slide",
 )
 
 
@@ -121,10 +131,13 @@ def _check(sim: Features, ref: Features) -> None:
             raise MoconError(f"reference features: '{name}' must be {shape}, got {r.shape}")
 
 
-def loss_tra(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. L_tra: (pose term (C,) rad^2 summed over 18 rotations, joint-position term (C,) m^2)."""
+def loss_tra(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. L_tra, its joint term split at the root: (pose term (C,) rad^2 summed over 18 rotations,
+    root-relative joint term ``sum_j ||(j_j - r) - (j~_j - r~)||^2`` (C,) m^2, root-position term
+    ``||r - r~||^2`` (C,) m^2), ``r = j_0`` the root (pelvis) joint."""
     pose = np.sum(rotation_distance_sq(sim.rot, _ref(ref.rot)), axis=1)
-    return pose, _sq(sim.joints, _ref(ref.joints))
+    r, rr = sim.joints[:, :1], _ref(ref.joints)[:, :1]
+    return pose, _sq(sim.joints - r, _ref(ref.joints) - rr), _sq(r, rr)
 
 
 def loss_dyn(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray]:
@@ -168,6 +181,20 @@ def loss_reproj(
     return np.sum(conf[None] * np.sum((uv - kp2[None]) ** 2, axis=-1), axis=1)
 
 
+def loss_slide(joints: np.ndarray, start: np.ndarray, planted: np.ndarray) -> np.ndarray:
+    """sum over planted feet f and their joints i of ||(j_i - j^0_i)|_xy||^2 (C,) m^2: how far a foot
+    that the reference keeps planted slid during the frame (``j^0``: the start state's joints).
+
+    joints, start (C, 24, 3); planted (2,) bool for the left and right foot (:data:`FOOT_JOINTS`).
+    """
+    out = np.zeros(joints.shape[0])
+    for f, idx in enumerate(FOOT_JOINTS):
+        if planted[f]:
+            d = joints[:, list(idx), :2] - start[:, list(idx), :2]
+            out += np.sum(d.reshape(d.shape[0], -1) ** 2, axis=1)
+    return out
+
+
 def weights_from(config: Mapping[str, float]) -> dict[str, float]:
     """The term weights, checked: every term of :data:`TERMS` must be a finite number >= 0."""
     out = {}
@@ -187,14 +214,20 @@ def loss_terms(
     keypoints2d: np.ndarray | None = None,
     confidence: np.ndarray | None = None,
     camera: Camera | None = None,
+    start: np.ndarray | None = None,
+    planted: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """All unweighted terms of L_sam, each (C,). ``reproj`` is zero without keypoints and camera."""
     _check(sim, ref)
     terms: dict[str, np.ndarray] = {}
-    terms["tra_pose"], terms["tra_joints"] = loss_tra(sim, ref)
+    terms["tra_pose"], terms["tra_joints"], terms["tra_root"] = loss_tra(sim, ref)
     terms["dyn_pose"], terms["dyn_joints"] = loss_dyn(sim, ref)
     terms["ban_ee"], terms["ban_com_vel"] = loss_ban(sim, ref)
     terms["root_rot"] = rotation_distance_sq(sim.rot[:, 0], _ref(ref.rot)[:, 0])
+    if start is not None and planted is not None:
+        terms["foot_slide"] = loss_slide(sim.joints, start, planted)
+    else:
+        terms["foot_slide"] = np.zeros(sim.num)
     if keypoints2d is not None and camera is not None:
         if sim.keypoints is None:
             raise MoconError("L_reproj needs the candidates' 3D keypoints")

@@ -123,62 +123,60 @@ class Sampler(ABC):
 
 class _WidthSampler(Sampler):
     """A fixed distribution of per-coordinate spread ``scale * w`` (``w``: :func:`sampling_widths`),
-    clipped to the correction bounds."""
+    clipped to the correction bounds, centred on ``mu``: zero, or with ``follow`` the correction that
+    produced the start state (a random walk of the corrections along the beam: an offset the PD target
+    needs over many frames, e.g. against the body's weight in a crouch, can build up beyond ``w``)."""
 
     def __init__(
         self,
         scale: float,
         widths: np.ndarray | None = None,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
+        follow: bool = False,
     ) -> None:
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"{self.name} sampler: 'scale' must be a positive number, got {scale}")
         self.lower, self.upper = correction_bounds() if bounds is None else bounds
         self.spread = float(scale) * (sampling_widths() if widths is None else np.asarray(widths, float))
-
-    def _remember(self, reference: ReferenceFrame) -> None:
-        self._last_reference = reference
-
-
-class UniformSampler(_WidthSampler):
-    """Liu et al. 2010: ``dq ~ U(-scale w, scale w)`` per coordinate, ``n`` per start state."""
-
-    name = "uniform"
-
-    def propose(self, states, reference, n, rng):
-        self._remember(reference)
-        k = states.shape[0]
-        u = rng.uniform(-1.0, 1.0, (k, n, NUM_ACTUATED_DOF))
-        return np.clip(u * self.spread, self.lower, self.upper)
-
-
-class GaussianSampler(_WidthSampler):
-    """A fixed Gaussian ``dq ~ N(mu, diag(sigma^2))``, ``sigma = scale * w``, clipped to the bounds.
-
-    ``mu = 0``, or with ``follow`` the correction that produced the start state (a random walk of the
-    corrections along the beam: a PD lead needed over several frames, e.g. for a fast swing, persists).
-    """
-
-    name = "gaussian"
-
-    def __init__(self, scale: float, widths=None, bounds=None, follow: bool = False) -> None:
-        super().__init__(scale, widths, bounds)
         self.follow = bool(follow)
         self._mean: np.ndarray | None = None
 
+    @abstractmethod
+    def _noise(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+        """Unit-spread draws (uniform on [-1, 1] or standard normal) of ``shape``."""
+
     def propose(self, states, reference, n, rng):
-        self._remember(reference)
+        self._last_reference = reference
         k = states.shape[0]
         mean = np.zeros((k, 1, NUM_ACTUATED_DOF))
         if self.follow and reference.previous is not None and len(reference.previous) == k:
             mean = np.asarray(reference.previous, dtype=np.float64)[:, None, :]
         self._mean = mean
-        return np.clip(mean + rng.normal(size=(k, n, NUM_ACTUATED_DOF)) * self.spread, self.lower, self.upper)
+        x = mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self.spread
+        return np.clip(x, self.lower, self.upper)
 
     def redraw(self, state_index, rng):
         mean = 0.0 if self._mean is None else self._mean[np.asarray(state_index), 0]
-        x = mean + rng.normal(size=(len(state_index), NUM_ACTUATED_DOF)) * self.spread
+        x = mean + self._noise(rng, (len(state_index), NUM_ACTUATED_DOF)) * self.spread
         return np.clip(x, self.lower, self.upper)
+
+
+class UniformSampler(_WidthSampler):
+    """Liu et al. 2010: ``dq ~ mu + U(-scale w, scale w)`` per coordinate, ``n`` per start state."""
+
+    name = "uniform"
+
+    def _noise(self, rng, shape):
+        return rng.uniform(-1.0, 1.0, shape)
+
+
+class GaussianSampler(_WidthSampler):
+    """A fixed Gaussian ``dq ~ N(mu, diag(sigma^2))``, ``sigma = scale * w``, clipped to the bounds."""
+
+    name = "gaussian"
+
+    def _noise(self, rng, shape):
+        return rng.normal(size=shape)
 
 
 class CMAESSampler(Sampler):
@@ -314,7 +312,7 @@ def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
     cfg = dict(config.load("control")["samplers"].get(name, {}))
     cfg.update(overrides or {})
     if name == "uniform":
-        return UniformSampler(scale=float(cfg["scale"]))
+        return UniformSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))
     if name == "gaussian":
         return GaussianSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))
     if name == "none":

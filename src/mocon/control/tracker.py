@@ -39,8 +39,8 @@ import numpy as np
 from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF, NUM_KEYPOINTS
 from mocon.control.grounding import MODES as GROUND_MODES
-from mocon.control.grounding import ground_states
-from mocon.control.losses import TERMS, Features, loss_sam, loss_terms, weights_from
+from mocon.control.grounding import ground_states, planted_feet
+from mocon.control.losses import FOOT_JOINTS, TERMS, Features, loss_sam, loss_terms, weights_from
 from mocon.control.samplers import ReferenceFrame, Sampler
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
@@ -98,6 +98,8 @@ class TrackSettings:
     ground_reference: str = "none"  # none | clip | stance: set the reference's feet on flat ground
     ground_max_height: float = 0.08  # m, stance grounding: a planted foot is at most this high ...
     ground_max_speed: float = 0.6  # m/s, ... and slower than this (mocon.control.grounding)
+    planted_max_height: float = 0.02  # m: a reference foot this low ...
+    planted_max_speed: float = 0.2  # m/s: ... and this slow is planted (foot_slide term)
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
     smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
 
@@ -120,6 +122,8 @@ class TrackSettings:
             ground_reference=c["ground_reference"],  # validate() turns YAML true/false into a mode
             ground_max_height=float(c["grounding"]["max_height"]),
             ground_max_speed=float(c["grounding"]["max_speed"]),
+            planted_max_height=float(c["planted"]["max_height"]),
+            planted_max_speed=float(c["planted"]["max_speed"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
             smooth_reference=float(c["smooth_reference"]),
         )
@@ -279,17 +283,26 @@ class Tracker:
             )  # fmt: skip
         self.base_targets = lead_targets(self.ref_states, self.settings.target_lead)
         self.ref_feat = self.dyn.features(self.ref_states)
+        self.planted = np.zeros((self.ref.num_frames, 2), dtype=bool)  # (T, 2) feet kept in place
+        lows = self.dyn.foot_lows(self.ref_states) if hasattr(self.dyn, "foot_lows") else None
+        if lows is not None:
+            s = self.settings
+            feet = self.ref_feat.joints[:, np.array(FOOT_JOINTS)]  # (T, 2, 2, 3)
+            self.planted = planted_feet(lows, feet, s.sampling_hz, s.planted_max_height, s.planted_max_speed)
         self.num_frames = self.ref.num_frames
 
     # -------------------------------------------------------------------------------------- scoring
-    def _score(self, t: int, roll: Rollout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(L_sam (B,), terms (B, T), failed (B,)) of candidates at frame t; inf where invalid/failed."""
+    def _score(
+        self, t: int, roll: Rollout, start: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(L_sam (B,), terms (B, T), failed (B,)) of candidates at frame t from start joints ``start``
+        (B, 24, 3); inf where invalid/failed."""
         s = self.settings
         ref = self.ref_feat[t]
         kp2 = conf = None
         if self.kp is not None:
             kp2, conf = self.kp.xy[t], self.kp.conf[t]
-        terms = loss_terms(roll.features, ref, kp2, conf, self.camera)
+        terms = loss_terms(roll.features, ref, kp2, conf, self.camera, start, self.planted[t])
         loss = loss_sam(terms, s.weights)
         f = roll.features
         root_ok = f.joints[:, 0, 2] >= s.root_height_ratio * ref.joints[0, 2]
@@ -314,6 +327,7 @@ class Tracker:
             state=self.ref_states[t],
             previous=None if first else beam.corrections,
         )
+        start = self.dyn.features(beam.states).joints  # (K, 24, 3)
         pool: list[tuple[np.ndarray, ...]] = []
         for _ in range(self.sampler.rounds):
             corr = self.sampler.propose(beam.states, ref, s.per_state, rng)
@@ -321,7 +335,7 @@ class Tracker:
             if k != kb:
                 raise MoconError(f"sampler {self.sampler.name!r} returned {k} start states, expected {kb}")
             roll = self._simulate(beam.states, corr, t)
-            loss, terms, _ = self._score(t, roll)
+            loss, terms, _ = self._score(t, roll, np.repeat(start, m, axis=0))
             loss, terms = loss.reshape(k, m), terms.reshape(k, m, -1)
             # redraw candidates whose rollout blew up (pycma-style rejection sampling)
             for _ in range(s.max_resampling):
@@ -333,7 +347,7 @@ class Tracker:
                 corr = corr.copy()
                 corr[ki, mi] = fresh
                 sub = self.dyn.rollout(beam.states[ki], (self.base_targets[t][None] + fresh)[:, None])
-                sl, st, _ = self._score(t, sub)
+                sl, st, _ = self._score(t, sub, start[ki])
                 flat = ki * m + mi
                 roll = _merge(roll, sub, flat)
                 loss[ki, mi], terms[ki, mi] = sl, st
