@@ -14,3 +14,10 @@ app = typer.Typer(
 @app.callback()
 def _root() -> None:
     """Physics-based human motion capture from monocular video (Neural MoCon)."""
+
+
+# The --camera option of the commands that read a camera file (mocon.kinematic.camera_files).
+CAMERA_HELP = (
+    "Camera file: our JSON (K or fx/fy/cx/cy, R, t, width, height), an OpenCV calibration "
+    "(.yml/.xml/.json) or an Anipose / Pose2Sim .toml (FILE.toml#NAME picks a camera)."
+)

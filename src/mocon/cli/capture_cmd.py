@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from mocon.cli.app import app
+from mocon.cli.app import CAMERA_HELP, app
 from mocon.cli.where import Ray, Workers, where
 from mocon.errors import MoconError
 from mocon.pipeline.batch import BatchResult
@@ -54,7 +54,7 @@ def capture(
              "hmr4d_results.pt; several of them, a folder of them or a .txt list of paths: OUT/<name>/ each."
     )],
     out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")],
-    camera: Annotated[Path | None, typer.Option(help="Camera JSON (K, R, t, width, height).")] = None,
+    camera: Annotated[Path | None, typer.Option(help=CAMERA_HELP)] = None,
     fps: Annotated[float | None, typer.Option(help="Frame rate of inputs that carry none.")] = None,
     max_frames: Annotated[int | None, typer.Option(help="Use only the first frames.")] = None,
     smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,

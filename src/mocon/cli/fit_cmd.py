@@ -2,7 +2,8 @@
 
 Keypoints: our ``kp.json``, AlphaPose / OpenPose / COCO JSON (via :mod:`mocon.formats.keypoints`), or
 an ``.npy`` / ``.npz`` array (T, 17, 3) of x, y, confidence (npz key ``keypoints``, optional ``fps``).
-Camera: ``--camera cam.json`` (see :mod:`mocon.kinematic.camera`), else the default camera for the
+Camera: ``--camera FILE`` (our JSON, an OpenCV calibration, an Anipose / Pose2Sim TOML as ``FILE#NAME``;
+see :mod:`mocon.kinematic.camera_files`; distorted keypoints are undistorted), else the default camera for the
 image size (``--width``/``--height`` or the track's), 1 m above the ground looking along +Y.
 Scene for the stage-4 interaction term: ``--scene MESH``, ``--stairs HEIGHT,DEPTH,COUNT`` (the
 simulator's :class:`mocon.sim.terrain.Stairs` with its default placement, on a floor at ``z = 0``), else
@@ -19,7 +20,7 @@ from typing import Annotated, Any
 
 import typer
 
-from mocon.cli.app import app
+from mocon.cli.app import CAMERA_HELP, app
 from mocon.errors import MoconError
 
 
@@ -37,7 +38,7 @@ def _parse_stairs(text: str):
 def fit(
     keypoints: Annotated[Path, typer.Argument(help="kp.json, AlphaPose/OpenPose/COCO JSON or .npy/.npz")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Reference motion npz to write.")],
-    camera: Annotated[Path | None, typer.Option(help="Camera JSON (K, R, t, width, height).")] = None,
+    camera: Annotated[Path | None, typer.Option(help=CAMERA_HELP)] = None,
     scene: Annotated[Path | None, typer.Option(help="Scene mesh (any format trimesh reads).")] = None,
     stairs: Annotated[str | None, typer.Option(help="Stairs scene HEIGHT,DEPTH,COUNT (metres).")] = None,
     ground: Annotated[float, typer.Option(help="Ground plane height when no scene is given.")] = 0.0,
@@ -58,6 +59,7 @@ def fit(
     from mocon.body import load_body_model
     from mocon.formats.keypoints import read_keypoints
     from mocon.kinematic.camera import Camera
+    from mocon.kinematic.camera_files import camera_for_track
     from mocon.kinematic.fit import FitConfig, check_keypoints
     from mocon.kinematic.fit import fit as run_fit
     from mocon.kinematic.scene import load_mesh, plane_mesh, terrain_mesh
@@ -67,11 +69,11 @@ def fit(
     if iterations_scale <= 0:
         raise MoconError(f"--iterations-scale must be positive, got {iterations_scale}")
     track = read_keypoints(keypoints)
+    if camera is not None:
+        cam, track = camera_for_track(camera, track)
     kp, kp_fps, size = track.keypoints, track.fps, (track.width, track.height)
     kp = check_keypoints(kp, frames, source=str(keypoints))
-    if camera is not None:
-        cam = Camera.load(camera)
-    else:
+    if camera is None:
         w, h = (width, height) if width and height else size
         if not (w and h):
             raise MoconError("no camera: give --camera, or --width and --height of the images")

@@ -16,7 +16,7 @@ from typing import Annotated
 
 import typer
 
-from mocon.cli.app import app
+from mocon.cli.app import CAMERA_HELP, app
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.motion import Motion
@@ -43,7 +43,7 @@ def track(
         Path | None, typer.Option("--keypoints", help="2D keypoints npz (T, 17, 3), one per reference frame.")
     ] = None,
     camera: Annotated[
-        Path | None, typer.Option("--camera", help="Camera JSON (K, R, t, width, height).")
+        Path | None, typer.Option("--camera", help=CAMERA_HELP)
     ] = None,
     sampler: Annotated[
         str | None,
@@ -68,7 +68,8 @@ def track(
     from mocon.control.dynamics import SimDynamics
     from mocon.control.samplers import default_sampler, make_sampler
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
-    from mocon.kinematic.camera import Camera
+    from mocon.formats.keypoints import read_keypoints
+    from mocon.kinematic.camera_files import camera_for_track
     from mocon.pipeline.tracking import run_tracking
 
     if trials < 1:
@@ -77,8 +78,10 @@ def track(
     if (keypoints is None) != (camera is None):
         raise MoconError("--keypoints and --camera go together (the reprojection term needs both)")
     motion = _load_reference(reference)
-    kp = Keypoints2D.load(keypoints) if keypoints is not None else None
-    cam = Camera.load(camera) if camera is not None else None
+    kp = cam = None
+    if keypoints is not None and camera is not None:
+        cam, track = camera_for_track(camera, read_keypoints(keypoints))
+        kp = Keypoints2D.from_track(track)
     settings = TrackSettings.from_config(num_samples=n, num_saved=k)
     if sampler == "none":
         settings.num_samples = settings.num_saved = 1

@@ -8,11 +8,16 @@ Z-up world) maps to
 
 ``R`` (3x3) and ``t`` (3,) are the world->camera rotation and translation, ``K`` the 3x3 intrinsics.
 
-A camera JSON file holds ``width``, ``height``, ``R`` (3x3 nested list), ``t`` (3 numbers) and
-optionally ``K`` (3x3). Without ``K``, the intrinsics follow from the image size: principal point at the
-image centre and focal length ``f = fov_focal(width, height, fov_deg)``; ``fov_deg`` (optional field)
-is the *diagonal* field of view and defaults to :data:`DEFAULT_DIAGONAL_FOV_DEG` (~53.13 degrees, i.e.
-``f = sqrt(width^2 + height^2)``, the usual guess for an uncalibrated phone or webcam video).
+A camera JSON file holds ``width``, ``height``, ``R`` (3x3 nested list), ``t`` (3 numbers) and the
+intrinsics in one of three ways: ``K`` (3x3); ``fx``, ``fy``, ``cx``, ``cy`` (pixels, i.e.
+``K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]``); or neither, and then they follow from the image size:
+principal point at the image centre and focal length ``f = fov_focal(width, height, fov_deg)``;
+``fov_deg`` (optional field) is the *diagonal* field of view and defaults to
+:data:`DEFAULT_DIAGONAL_FOV_DEG` (~53.13 degrees, i.e. ``f = sqrt(width^2 + height^2)``, the usual guess
+for an uncalibrated phone or webcam video). Any other field, ``K`` together with ``fx``.. that disagree
+with it, or ``fov_deg`` beside given intrinsics is an error naming the field. Files with lens distortion
+and other calibration formats (OpenCV, Anipose / Pose2Sim) are read by
+:func:`mocon.kinematic.camera_files.load_camera`.
 """
 
 from __future__ import annotations
@@ -27,13 +32,16 @@ from typing import Any
 import numpy as np
 import torch
 
-from mocon.errors import MoconError
+from mocon.errors import MoconError, refuse_unknown_fields
 from mocon.fileio import atomic_path
 
 # Diagonal field of view for which the focal length equals the image diagonal: 2 atan(1/2).
 DEFAULT_DIAGONAL_FOV_DEG = math.degrees(2.0 * math.atan(0.5))
 # Points closer to the image plane than this (metres, camera depth) are clamped when projecting.
 MIN_DEPTH = 1e-3
+# The fields of a camera JSON (see the module docstring); PINHOLE_FIELDS spell out K.
+PINHOLE_FIELDS: tuple[str, ...] = ("fx", "fy", "cx", "cy")
+JSON_FIELDS: tuple[str, ...] = ("width", "height", "R", "t", "K", *PINHOLE_FIELDS, "fov_deg")
 
 
 def fov_focal(width: int, height: int, fov_deg: float = DEFAULT_DIAGONAL_FOV_DEG) -> float:
@@ -77,6 +85,8 @@ class Camera:
             raise MoconError(f"{source}: fields 'width', 'height' must be positive, got {size}")
         if self.K[0, 0] <= 0 or self.K[1, 1] <= 0:
             raise MoconError(f"{source}: field 'K' must have positive focal lengths")
+        if self.K[1, 0] != 0 or not np.array_equal(self.K[2], (0.0, 0.0, 1.0)):
+            raise MoconError(f"{source}: field 'K' must be upper triangular with last row (0, 0, 1)")
         if not np.allclose(self.R @ self.R.T, np.eye(3), atol=1e-4) or np.linalg.det(self.R) < 0:
             raise MoconError(f"{source}: field 'R' is not a rotation matrix")
 
@@ -186,25 +196,38 @@ class Camera:
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "camera") -> Camera:
+        """A camera from the fields of a camera JSON (module docstring); ``source`` names it in errors."""
         if not isinstance(data, dict):
             raise MoconError(f"{source}: a camera must be a JSON object, got {type(data).__name__}")
+        refuse_unknown_fields(source, data, JSON_FIELDS)
         missing = [k for k in ("width", "height", "R", "t") if k not in data]
+        pinhole = [k for k in PINHOLE_FIELDS if k in data]
+        if pinhole:
+            missing += [k for k in PINHOLE_FIELDS if k not in data]
         if missing:
             raise MoconError(f"{source}: missing field(s) {', '.join(repr(k) for k in missing)}")
+        if "fov_deg" in data and ("K" in data or pinhole):
+            given = "K" if "K" in data else "fx"
+            raise MoconError(f"{source}: field 'fov_deg' contradicts field {given!r}: give intrinsics once")
         try:
             width, height = int(data["width"]), int(data["height"])
             R = np.asarray(data["R"], dtype=np.float64)
             t = np.asarray(data["t"], dtype=np.float64)
-            if "K" in data:
+            if pinhole:
+                fx, fy, cx, cy = (float(data[k]) for k in PINHOLE_FIELDS)
+                K = np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+                if "K" in data and not np.allclose(np.asarray(data["K"], dtype=np.float64), K, rtol=1e-6):
+                    raise MoconError(f"{source}: fields 'K' and 'fx', 'fy', 'cx', 'cy' disagree")
+            elif "K" in data:
                 K = np.asarray(data["K"], dtype=np.float64)
             else:
                 fov = float(data.get("fov_deg", DEFAULT_DIAGONAL_FOV_DEG))
                 if not 0.0 < fov < 180.0:
                     raise MoconError(f"{source}: field 'fov_deg' must be in (0, 180), got {fov}")
                 K = intrinsics_from_size(width, height, fov)
+        except MoconError:
+            raise
         except (TypeError, ValueError) as exc:
-            if isinstance(exc, MoconError):
-                raise
             raise MoconError(f"{source}: malformed camera field ({exc})") from None
         if R.shape != (3, 3) or t.reshape(-1).shape != (3,) or K.shape != (3, 3):
             bad = "R" if R.shape != (3, 3) else ("t" if t.reshape(-1).shape != (3,) else "K")
