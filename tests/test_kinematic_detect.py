@@ -5,7 +5,10 @@ Needs the ``detect`` extra (``pip install -e '.[detect]'``) and ``apt-get instal
 """
 
 import gzip
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -145,3 +148,42 @@ def test_missing_extra_names_the_install_command(monkeypatch, tmp_path):
     monkeypatch.setitem(__import__("sys").modules, "mediapipe", None)
     with pytest.raises(MoconError, match=r"pip install 'mocon\[detect\]'"):
         det.detect(_sample("messi5.jpg", tmp_path))
+
+
+MEDIAPIPE_LOG_MARKS = ("XNNPACK", "inference_feedback_manager", "NORM_RECT", "W0000")
+
+
+def _mocon(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """``python -m mocon ARGS`` in a fresh process (MediaPipe logs once per process), this checkout's code."""
+    import mocon
+
+    env = {**os.environ, "PYTHONPATH": str(Path(mocon.__file__).parents[1])}
+    return subprocess.run([sys.executable, "-m", "mocon", *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+
+
+def test_mediapipe_log_lines_stay_out_of_the_terminal_unless_verbose(tmp_path):
+    _, cv2 = det._backend()
+    img = cv2.imread(str(_sample("messi5.jpg", tmp_path)))
+    video = tmp_path / "tiny.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 10, img.shape[1::-1])
+    for _ in range(2):
+        writer.write(img)
+    writer.release()
+    quiet = _mocon("detect", str(video), "-o", "kp.json", cwd=tmp_path)
+    assert quiet.returncode == 0 and "with a person=2" in quiet.stdout, quiet.stderr
+    assert not [m for m in MEDIAPIPE_LOG_MARKS if m in quiet.stderr], quiet.stderr
+    assert "detect tiny.avi" in quiet.stderr  # the progress bar still shows
+    loud = _mocon("detect", str(video), "-o", "kp.json", "--verbose", "--no-progress", cwd=tmp_path)
+    assert loud.returncode == 0 and "XNNPACK" in loud.stderr and "W0000" in loud.stderr, loud.stderr
+
+
+def test_captured_native_stderr_is_replayed_only_on_failure(capfd):
+    with det.native_stderr_captured():
+        os.write(2, b"native chatter\n")
+        print("python message", file=sys.stderr)
+    assert capfd.readouterr().err == "python message\n"
+    with pytest.raises(RuntimeError), det.native_stderr_captured():
+        os.write(2, b"native error context\n")
+        raise RuntimeError("boom")
+    assert "native error context" in capfd.readouterr().err

@@ -26,6 +26,7 @@ Sim = Annotated[str, typer.Option(help="Simulator: mujoco | pybullet (the paper'
 NoRender = Annotated[bool, typer.Option("--no-render", help="Skip the video and the report.")]
 DEMO_OUT = Path("out/demo")
 Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bars.")]
+Verbose = Annotated[bool, typer.Option("--verbose", help="Show the detector's (MediaPipe's) log lines.")]
 
 
 def _report(res: CaptureResult) -> None:
@@ -60,7 +61,7 @@ def capture(
     smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,
     sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, sim: Sim = "mujoco", no_render: NoRender = False,
-    quiet: Quiet = False, workers: Workers = None, ray: Ray = None,
+    quiet: Quiet = False, verbose: Verbose = False, workers: Workers = None, ray: Ray = None,
 ) -> None:  # fmt: skip
     """Capture a physically plausible motion from each SOURCE into OUT (many: OUT/<name>/ each)."""
     from mocon.pipeline.batch import capture_batch, is_batch
@@ -68,7 +69,8 @@ def capture(
 
     opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
                           threads=threads, sim=sim, camera=camera, fps=fps, max_frames=max_frames,
-                          smpl_path=smpl_path, render=not no_render, progress=not quiet)  # fmt: skip
+                          smpl_path=smpl_path, render=not no_render, progress=not quiet,
+                          verbose=verbose)  # fmt: skip
     if is_batch(sources):
         _report_batch(capture_batch(sources, out, opts, where(workers, ray, threads)))
     else:

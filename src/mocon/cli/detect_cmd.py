@@ -30,6 +30,7 @@ def detect(
     ] = None,
     min_confidence: Annotated[float, typer.Option(help="BlazePose detection/tracking threshold.")] = 0.5,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+    verbose: Annotated[bool, typer.Option("--verbose", help="Show MediaPipe's own log lines.")] = False,
 ) -> None:
     """Detect the 2D keypoints (COCO-17 + confidence) of one person and write a kp.json."""
     if out.suffix.lower() != ".json":
@@ -44,6 +45,7 @@ def detect(
         static=static,
         min_confidence=min_confidence,
         progress=progress,
+        verbose=verbose,
     )
     found = int((track.keypoints[..., 2] > 0).any(axis=1).sum())
     typer.echo(

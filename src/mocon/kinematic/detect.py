@@ -13,13 +13,22 @@ followed in a square window around them (2.5 times their bounding box, at least 
 re-centred every frame, with BlazePose in tracking mode (``static_image_mode=False``,
 ``smooth_landmarks=True``) on the window; when they are lost, the next frame searches again (so the
 track may switch to another person). Images are processed independently (``static_image_mode=True``).
+
+MediaPipe's C++ side (TensorFlow Lite, absl logging) writes INFO / W lines straight to file descriptor 2
+("Created TensorFlow Lite XNNPACK delegate", "Feedback manager requires ...", "Using NORM_RECT ..."),
+past Python and past ``GLOG_minloglevel`` / ``TF_CPP_MIN_LOG_LEVEL``. Unless ``verbose``,
+:func:`native_stderr_captured` sends fd 2 to a temporary file while the detector is loaded and run (Python's
+``sys.stderr``, the progress bar included, keeps the terminal) and replays it only if detection fails.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import sys
+import tempfile
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,8 +50,6 @@ WINDOW_SCALE = 2.5  # window side / the person's bounding-box side
 
 def _backend() -> tuple[Any, Any]:
     """``(mediapipe, cv2)``, or a :class:`MoconError` saying how to install them."""
-    os.environ.setdefault("GLOG_minloglevel", "2")  # MediaPipe's C++ logging: errors only
-    os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "2")
     try:
         import cv2
         import mediapipe as mp
@@ -51,6 +58,44 @@ def _backend() -> tuple[Any, Any]:
     except (ImportError, AttributeError) as exc:
         raise MoconError(f"mocon detect needs the optional detector ({exc}): {INSTALL_HINT}") from None
     return mp, cv2
+
+
+@contextmanager
+def native_stderr_captured(enabled: bool = True) -> Iterator[None]:
+    """While the block runs, what native code writes to fd 2 goes to a temporary file (see module docstring).
+
+    ``sys.stderr``, when it is fd 2, is moved to a copy of the original descriptor for the block, so
+    Python's own messages still reach the terminal. The captured bytes are written to stderr if the block
+    raises, and dropped otherwise.
+    """
+    if not enabled:
+        yield
+        return
+    sys.stderr.flush()
+    saved = os.dup(2)
+    py_stderr = sys.stderr
+    try:
+        on_fd2 = py_stderr.fileno() == 2
+    except (AttributeError, OSError, ValueError):  # a replaced sys.stderr (pytest's capsys, an IDE)
+        on_fd2 = False
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 2)
+        if on_fd2:
+            sys.stderr = os.fdopen(os.dup(saved), "w", buffering=1, encoding=py_stderr.encoding,
+                                   errors=py_stderr.errors)  # fmt: skip
+        failed = True
+        try:
+            yield
+            failed = False
+        finally:
+            if on_fd2:
+                sys.stderr.close()
+                sys.stderr = py_stderr
+            os.dup2(saved, 2)
+            os.close(saved)
+            if failed:
+                sink.seek(0)
+                os.write(2, sink.read())
 
 
 def _landmarks_to_coco(landmarks: Any, x0: float, y0: float, sx: float, sy: float) -> np.ndarray:
@@ -248,14 +293,30 @@ def detect(
     min_confidence: float = 0.5,
     progress: bool = False,
     on_frame: Callable[[int, np.ndarray | None], None] | None = None,
+    verbose: bool = False,
 ) -> KeypointTrack:
     """COCO-17 keypoints of one person in a video, an image or a folder of images.
 
     ``fps``: the track's frame rate (default: the video's, else 30). ``max_frames``: stop after that many
     frames (or images). ``static``: BlazePose's static image mode (default: True for images and folders,
-    False, i.e. tracking, for a video). ``progress``: a tqdm bar over the frames.
+    False, i.e. tracking, for a video). ``progress``: a tqdm bar over the frames. ``verbose``: let
+    MediaPipe's own log lines through to stderr (else they are captured; see the module docstring).
     Raises :class:`MoconError` when the extra is missing, the input is unreadable or no frame has a person.
     """
+    with native_stderr_captured(not verbose):
+        return _detect(source, fps, max_frames, static, min_confidence, progress, on_frame)
+
+
+def _detect(
+    source: str | os.PathLike[str],
+    fps: float | None,
+    max_frames: int | None,
+    static: bool | None,
+    min_confidence: float,
+    progress: bool,
+    on_frame: Callable[[int, np.ndarray | None], None] | None,
+) -> KeypointTrack:
+    """:func:`detect` without the stderr capture."""
     src = Path(source)
     if not src.exists():
         raise MoconError(f"{src}: no such file or folder")

@@ -56,6 +56,7 @@ class CaptureOptions:
     motion_prior: str | None = None  # the fit's motion prior: None (config), 'none', or a weights file
     render: bool = True
     progress: bool = True
+    verbose: bool = False  # let the detector's own (MediaPipe) log lines through to stderr
 
 
 @dataclass
@@ -139,7 +140,7 @@ def make_reference(
         else:
             from mocon.kinematic.detect import detect
 
-            track = detect(video, max_frames=opts.max_frames, progress=opts.progress)
+            track = detect(video, max_frames=opts.max_frames, progress=opts.progress, verbose=opts.verbose)
             write_kp_json(kp_path, track)
     else:
         track = read_keypoints(source, fps=opts.fps)
