@@ -2,7 +2,9 @@
 
 Each clip is retargeted onto FreeBody, put on the ground, seen by a virtual camera 4.5 m away with
 Gaussian pixel noise and random drop-outs, and fitted with the shipped 4-stage configuration (ground
-plane interaction term in stage 4). Prints one line per clip and the mean.
+plane interaction term in stage 4). Prints one line per clip and the mean: MPJPE / PA-MPJPE of the
+initialisation and the fit, e_fz, and the depth of the lowest sole point below the ground (``pen``: the
+mean over frames of the deepest, and ``max`` the deepest of all frames; mm).
 
     python experiments/fit_synthetic.py --clips walk run jump --frames 45 --noise 2 --iterations-scale 1 \
         --motion-prior default none
@@ -20,10 +22,10 @@ import numpy as np
 import torch
 
 from mocon.body import load_body_model
-from mocon.eval.metrics import foot_height_error, mpjpe, pa_mpjpe
+from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic import synthetic
-from mocon.kinematic.fit import FitConfig, fit
+from mocon.kinematic.fit import FitConfig, fit, foot_points
 from mocon.kinematic.scene import plane_mesh
 
 
@@ -42,6 +44,7 @@ def main() -> None:
     ap.add_argument("--interaction-scale", type=float, default=None)
     ap.add_argument("--sigma", type=float, default=None, help="Geman-McClure sigma (m)")
     ap.add_argument("--residual", type=float, default=None, help="stage-4 leg residual weight")
+    ap.add_argument("--penetration", type=float, nargs=4, default=None, help="per-stage penetration weights")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     body = load_body_model("free")
@@ -51,6 +54,9 @@ def main() -> None:
             setattr(cfg, name, getattr(args, name))
     if args.residual is not None:
         cfg.stages[-1].residual = args.residual
+    if args.penetration is not None:
+        for stage, weight in zip(cfg.stages, args.penetration, strict=True):
+            stage.penetration = weight
     for variant in args.motion_prior:
         print(f"--- motion prior: {variant}")
         run_variant(args, body, cfg, variant)
@@ -74,18 +80,22 @@ def run_variant(args, body, cfg, variant: str) -> None:
         )
         dt = time.perf_counter() - t
         ji = synthetic.pose(res.init, body).joints.numpy()
-        jf = synthetic.pose(res.motion, body).joints.numpy()
+        out = synthetic.pose(res.motion, body)
+        jf = out.joints.numpy()
+        sole = foot_points(body, out, torch.as_tensor(res.motion.shape), cfg).numpy()
         gt = obs.joints
-        row = (mpjpe(ji, gt), pa_mpjpe(ji, gt), mpjpe(jf, gt), pa_mpjpe(jf, gt), foot_height_error(jf, gt))
+        row = (mpjpe(ji, gt), pa_mpjpe(ji, gt), mpjpe(jf, gt), pa_mpjpe(jf, gt), foot_height_error(jf, gt),
+               ground_penetration(sole), max(0.0, -1000.0 * float(sole[..., 2].min())))  # fmt: skip
         rows.append(row)
         print(
             f"{name:>10s} T={m.num_frames}: init MPJPE {row[0]:6.1f} PA {row[1]:6.1f} | "
-            f"fit MPJPE {row[2]:6.1f} PA {row[3]:6.1f} e_fz {row[4]:5.1f} mm ({dt:.1f} s)"
+            f"fit MPJPE {row[2]:6.1f} PA {row[3]:6.1f} e_fz {row[4]:5.1f} pen {row[5]:5.1f} "
+            f"max {row[6]:5.1f} mm ({dt:.1f} s)"
         )
     mean = np.mean(rows, axis=0)
     print(
         f"{'mean':>10s}: init MPJPE {mean[0]:6.1f} PA {mean[1]:6.1f} | fit MPJPE {mean[2]:6.1f} "
-        f"PA {mean[3]:6.1f} e_fz {mean[4]:5.1f} mm"
+        f"PA {mean[3]:6.1f} e_fz {mean[4]:5.1f} pen {mean[5]:5.1f} max {mean[6]:5.1f} mm"
     )
 
 

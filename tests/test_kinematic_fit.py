@@ -9,9 +9,10 @@ import torch
 from mocon.cli import main
 from mocon.errors import MoconError
 from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
+from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic import synthetic
 from mocon.kinematic.fit import FitConfig, fit, foot_points
-from mocon.kinematic.scene import Stairs, terrain_height, terrain_mesh
+from mocon.kinematic.scene import Stairs, plane_mesh, terrain_height, terrain_mesh
 from mocon.motion import Motion
 from test_kinematic_helpers import body_model, clip
 
@@ -66,11 +67,14 @@ def stairs_walk(body):
 
 
 @pytest.mark.parametrize("prior", ["default", "none"])  # latent motion prior / pose-space prior
-def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(body, stairs_walk, prior):
+def test_scene_terms_lower_foot_height_error_and_penetration_on_stairs(body, stairs_walk, prior):
+    """The stage-4 interaction term and the penetration term against a fit without any scene term."""
     st, height, obs = stairs_walk
-    cfg = FitConfig.default(sdf_resolution=64)
     scores = {}
-    for inter in (False, True):
+    for with_scene in (False, True):
+        cfg = FitConfig.default(sdf_resolution=64)
+        for stage in cfg.stages:
+            stage.penetration *= with_scene
         r = fit(
             obs,
             obs.camera,
@@ -78,20 +82,41 @@ def test_interaction_term_lowers_foot_height_error_and_penetration_on_stairs(bod
             scene=terrain_mesh(st),
             config=cfg,
             progress=False,
-            interaction=inter,
+            interaction=with_scene,
             motion_prior=prior,
         )
         out = synthetic.pose(r.motion, body)
         sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
         j = out.joints.numpy()
-        scores[inter] = (foot_height_error(j, obs.joints), ground_penetration(sole, height))
+        scores[with_scene] = (foot_height_error(j, obs.joints), ground_penetration(sole, height))
     print(prior, scores)
-    # Measured (e_fz / penetration mm, off -> on). Pose-space prior: 25.4 / 14.7 -> 16.0 / 0.3. Latent
-    # motion prior with the stage-4 leg pose residual (config/fit.yaml): 23.6 / 2.1 -> 21.5 / 1.0 (seed 1:
-    # 21.7 / 2.1 -> 19.5 / 0.7); without the residual the term dragged the swing foot down through the
-    # decoder (18.7 / 0.1 -> 25.2 / 2.4).
+    # Measured (e_fz / penetration mm, no scene term -> both). Pose-space prior: 25.4 / 14.7 -> 15.5 / 0.4
+    # (penetration term alone: 13.5 / 0.0; interaction alone, before the penetration term: 16.0 / 0.3).
+    # Latent motion prior with the stage-4 leg pose residual (config/fit.yaml): 23.6 / 2.1 -> 21.1 / 1.1
+    # (penetration term alone: 24.3 / 0.2; interaction alone: 21.5 / 1.0); without the residual the
+    # interaction term dragged the swing foot down through the decoder (18.7 / 0.1 -> 25.2 / 2.4).
     assert scores[True][1] < (0.3 if prior == "none" else 0.7) * scores[False][1]
     assert scores[True][0] < scores[False][0] - (4.0 if prior == "none" else 1.0)
+
+
+def test_no_foot_ends_below_the_floor_on_a_jump(body):
+    """The crouch and take-off of DeepMimic's jump seen by a virtual camera (2 px noise): without the
+    penetration term the fit sinks the feet ~20 cm into the floor (the depth of a monocular view trades
+    against height); with it no sole point ends more than 1 cm under the surface."""
+    jump = load_deepmimic("jump", fps=30.0, body=body).slice(0, 30)
+    obs = synthetic.observe(synthetic.place_on_ground(jump, body), body, noise_px=2.0, dropout=0.05)
+    deepest = {}
+    for on in (False, True):
+        cfg = FitConfig.default(sdf_resolution=32)
+        for stage in cfg.stages:
+            stage.penetration *= on
+        r = fit(obs, obs.camera, body, scene=plane_mesh(0.0), config=cfg, progress=False)
+        out = synthetic.pose(r.motion, body)
+        sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
+        deepest[on] = -float(sole[..., 2].min())
+        assert on or "penetration" not in r.history[-1]
+    assert deepest[False] > 0.05, deepest
+    assert deepest[True] < 0.01, deepest
 
 
 def test_bad_keypoints_raise(body, walk_obs):

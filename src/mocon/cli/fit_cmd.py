@@ -2,12 +2,13 @@
 
 Keypoints: our ``kp.json``, AlphaPose / OpenPose / COCO JSON (via :mod:`mocon.formats.keypoints`), or
 an ``.npy`` / ``.npz`` array (T, 17, 3) of x, y, confidence (npz key ``keypoints``, optional ``fps``).
-Camera: ``--camera FILE`` (our JSON, an OpenCV calibration, an Anipose / Pose2Sim TOML as ``FILE#NAME``;
-see :mod:`mocon.kinematic.camera_files`; distorted keypoints are undistorted), else the default camera for the
-image size (``--width``/``--height`` or the track's), 1 m above the ground looking along +Y.
-Scene for the stage-4 interaction term: ``--scene MESH``, ``--stairs HEIGHT,DEPTH,COUNT`` (the
-simulator's :class:`mocon.sim.terrain.Stairs` with its default placement, on a floor at ``z = 0``), else
-the ground plane ``z = --ground`` (``--no-scene`` turns the term off).
+Camera: ``--camera FILE`` (our JSON, an OpenCV calibration, an Anipose / Pose2Sim TOML as
+``FILE#NAME``; see :mod:`mocon.kinematic.camera_files`; distorted keypoints are undistorted), else the
+default camera for the image size (``--width``/``--height`` or the track's), 1 m above the ground
+looking along +Y. Scene for the stage-4 interaction term and the penetration term: ``--scene MESH``,
+``--stairs HEIGHT,DEPTH,COUNT`` (the simulator's :class:`mocon.sim.terrain.Stairs` with its default
+placement, on a floor at ``z = 0``), else the ground plane ``z = --ground`` (``--no-scene`` turns both
+terms off).
 Pose prior: ``--motion-prior`` ``default`` (the shipped latent motion VAE; the fit optimises its per-frame
 latent), a weights file from ``mocon motion-prior-train``, or ``none`` (pose-space prior ``||theta||^2``).
 The output is written atomically.
@@ -42,7 +43,7 @@ def fit(
     scene: Annotated[Path | None, typer.Option(help="Scene mesh (any format trimesh reads).")] = None,
     stairs: Annotated[str | None, typer.Option(help="Stairs scene HEIGHT,DEPTH,COUNT (metres).")] = None,
     ground: Annotated[float, typer.Option(help="Ground plane height when no scene is given.")] = 0.0,
-    no_scene: Annotated[bool, typer.Option("--no-scene", help="No interaction term.")] = False,
+    no_scene: Annotated[bool, typer.Option("--no-scene", help="No interaction or penetration term.")] = False,
     fps: Annotated[float | None, typer.Option(help="Frame rate (default: the track's, else 30).")] = None,
     frames: Annotated[int | None, typer.Option(help="Expected number of frames (checked).")] = None,
     width: Annotated[int | None, typer.Option(help="Image width for the default camera.")] = None,
@@ -101,5 +102,6 @@ def fit(
     final = res.history[-1] if res.history else {}
     typer.echo(
         f"{output}: frames={res.motion.num_frames} fps={res.motion.fps:g} "
-        f"data={final.get('data', float('nan')):.4g} interaction={final.get('interaction', 0.0):.4g}"
+        f"data={final.get('data', float('nan')):.4g} interaction={final.get('interaction', 0.0):.4g} "
+        f"penetration={final.get('penetration', 0.0):.4g}"
     )

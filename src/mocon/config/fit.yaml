@@ -6,11 +6,20 @@
 # when prior.motion_prior is set, else ||theta_t||^2 of the body-joint axis-angles: see prior.
 # residual (stage 4 only; latent prior only): weight of ||delta||^2 of a per-frame rotation residual of
 # the leg joints (prior.residual_joints) composed onto the decoded pose; see prior.residual_joints.
+# penetration (ours, not in the paper): weight of sum_t sum_p max(0, -SDF(y_tp))^2 over the 24 joints and
+# 4 sole points (metres^2), a one-sided squared hinge, so the deepest points are pushed out hardest.
+# Measured (experiments/fit_synthetic.py --frames 54 --noise 3 --sdf-resolution 64, walk/run/jump; mean
+# MPJPE / e_fz / deepest sole point below the ground, mm; motion prior, pose-space prior):
+#   off (0 0 0 0)            75.0 / 45.4 / 57.1 (jump 162.8)    87.8 / 66.0 / 40.2 (jump 115.1)
+#   1e4 1e4 1e4 1e4          72.6 / 40.5 / 10.0 (jump 16.7)     82.0 / 39.6 /  2.6
+#   1e4 1e4 1e4 1e5 shipped  72.9 / 43.5 /  5.2 (jump 5.6)      82.6 / 39.3 /  2.3
+#   1e5 1e5 1e5 1e5          73.0 / 41.4 /  3.3                 85.4 / 43.3 /  2.1
+# (off in stage 1, 1e4 after: jump 44.2 mm deep with the motion prior; stages 3-4 only: 67.4.)
 stages:
-  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30}
-  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30}
-  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30}
-  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0}
+  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
+  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
+  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0}
 
 optimizer:
   history_size: 20        # L-BFGS memory

@@ -8,6 +8,7 @@ The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's ta
       + w_shape ||beta||^2 + w_pose sum_t ||theta_t||^2                                (eq. 3)
       + w_smooth sum_t (||D2 theta_t||^2 + ||D2 R_t||_F^2 + ||a D2 tau_t||^2)             (eq. 3)
       + w_scene sum_t sum_f rho_GM(SDF(x_tf))                                          (eq. 4)
+      + w_pen sum_t sum_p max(0, -SDF(y_tp))^2                                         (ours)
 
 with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, ``p_tk`` and ``c_tk``
 the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
@@ -15,7 +16,12 @@ the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLif
 rotation's second difference taken on its matrix (no wrap-around), ``a = trans_scale`` and
 ``rho_GM`` Geman-McClure on the signed distance of the sole points ``x_tf`` (:func:`foot_points`;
 per foot the lower of heel and toe, and with ``lowest_foot_only`` per frame only the lower foot, so a
-swing foot is free). With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
+swing foot is free). The penetration term (ours, not the paper's) is a one-sided squared hinge on the
+scene SDF at the points ``y_tp`` of :func:`penetration_points` (the 24 joints and the 4 sole points of
+every frame): zero above the surface and, unlike the robust contact term, growing with the depth, so
+that the deepest violations are pushed out hardest; it is on in every stage with a ``penetration``
+weight, since each stage moves the body (the depth of a monocular view trades against its height).
+With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
 the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
 pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
 ``latent_prior_scale``); ``z`` starts as the encoding of the initial poses. ``motion_prior: none``
@@ -25,7 +31,9 @@ leg joints (``residual_joints``), ``theta = dec(z) (+) delta`` (rotations compos
 ``w_residual ||delta||^2`` and ``delta``'s second difference in the smoothness term: the decoder couples
 the legs (and frames), so without it the interaction term could lower the stance foot only through
 ``z``, which dragged the swing foot down with it (stairs: e_fz up from 18.7 to 25.2 mm). Each stage runs
-L-BFGS (strong Wolfe line search) on all variables; the interaction term is on in stage 4 only.
+L-BFGS (strong Wolfe line search) on all variables; the interaction term is on in stage 4 only. The
+scene SDF is built before the first stage that uses the scene, over the sole points grown by
+``sdf_margin``, and rebuilt before a later one if a sole point has left its box.
 
 Initialisation (:func:`initialise`): the standing pose (arms lowered by ``arm_down``), upright
 (canonical +Y along world +Z), the pelvis on the camera ray through the observed hip midpoint at the
@@ -78,6 +86,7 @@ class Stage:
     interaction: float
     iterations: int
     residual: float = 0.0  # weight of ||delta||^2 of the per-frame pose residual (latent prior only)
+    penetration: float = 0.0  # weight of the one-sided squared hinge below the scene surface
 
 
 @dataclass
@@ -209,6 +218,11 @@ def foot_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitC
     idx = list(SOLE_JOINTS)
     rot = out.rotations[:, idx]  # (T, 4, 3, 3)
     return out.joints[:, idx] + (rot @ off.unsqueeze(-1)).squeeze(-1)
+
+
+def penetration_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitConfig) -> torch.Tensor:
+    """(T, 28, 3) points that must stay above the scene: the 24 joints, then the 4 sole points."""
+    return torch.cat([out.joints, foot_points(body, out, shape, cfg)], dim=1)
 
 
 def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
@@ -362,6 +376,12 @@ def scene_sdf_for(scene: trimesh.Trimesh | SceneSDF, feet: np.ndarray, cfg: FitC
     return SceneSDF.from_mesh(scene, bounds=bounds, resolution=cfg.sdf_resolution)
 
 
+def _inside(sdf: SceneSDF, points: np.ndarray) -> bool:
+    """Whether all ``points`` (..., 3) lie in the SDF's grid box (where its distances are exact)."""
+    pts = points.reshape(-1, 3)
+    return bool(((pts >= sdf.lo) & (pts <= sdf.hi)).all())
+
+
 def resolve_motion_prior(spec: MotionVAE | str | os.PathLike[str] | None) -> MotionVAE | None:
     """``"default"``: the shipped weights; ``"none"`` / ``None``: no motion prior; else a weights path."""
     if spec is None or isinstance(spec, MotionVAE):
@@ -450,6 +470,9 @@ class _Problem:
         terms["smooth"] = smooth
         if self.prior is not None and stage.residual > 0:
             terms["residual"] = (self.residual**2).sum()
+        if stage.penetration > 0 and self.sdf is not None:
+            depth = torch.relu(-self.sdf.sample(penetration_points(self.body, out, self.shape, cfg)))
+            terms["penetration"] = (depth**2).sum()
         if stage.interaction > 0 and self.sdf is not None:
             d = self.sdf.sample(foot_points(self.body, out, self.shape, cfg))  # (T, 4)
             if cfg.lowest_point_per_foot:  # each foot's contact: the lower of its heel and toe points
@@ -469,6 +492,7 @@ class _Problem:
             "smooth": stage.smooth,
             "interaction": stage.interaction * self.cfg.interaction_scale,
             "residual": stage.residual,
+            "penetration": stage.penetration,
         }
         total = sum(weights[k] * v for k, v in terms.items())
         return total, terms  # type: ignore[return-value]
@@ -525,14 +549,15 @@ def fit(
     bar = tqdm(total=total_iters, desc="fit", unit="it", disable=not progress, leave=False)
     try:
         for stage in cfg.stages:
-            use_scene = interaction and scene is not None and stage.interaction > 0
-            if use_scene and prob.sdf is None:
+            stage = Stage(**{**stage.__dict__, "interaction": stage.interaction if interaction else 0.0})
+            if scene is None:
+                stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0})
+            if stage.interaction > 0 or stage.penetration > 0:
                 with torch.no_grad():
                     feet = foot_points(body, prob.forward(), prob.shape, cfg).numpy()
-                bar.set_postfix_str("building scene SDF")
-                prob.sdf = scene_sdf_for(scene, feet, cfg)
-            if not use_scene and stage.interaction > 0:
-                stage = Stage(**{**stage.__dict__, "interaction": 0.0})
+                if prob.sdf is None or not _inside(prob.sdf, feet):
+                    bar.set_postfix_str("building scene SDF")
+                    prob.sdf = scene_sdf_for(scene, feet, cfg)
             opt = torch.optim.LBFGS(
                 prob.params_for(stage),
                 lr=1.0,
