@@ -161,3 +161,19 @@ def test_cli_fit_writes_a_motion_and_nothing_on_bad_input(tmp_path, walk_obs, ca
     assert "expected 40" in capsys.readouterr().err
     assert not out2.exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".ref")]
+
+
+def test_scene_sdf_is_rebuilt_only_when_the_feet_leave_its_box(body, walk_obs, monkeypatch):
+    from mocon.kinematic import fit as fit_module
+
+    builds = []
+    build = fit_module.scene_sdf_for
+    monkeypatch.setattr(fit_module, "scene_sdf_for", lambda *a: builds.append(1) or build(*a))
+    counts = {}
+    for margin in (0.6, 0.0):  # a box with no margin around the initial feet is soon left
+        builds.clear()
+        cfg = FitConfig.default(iterations_scale=0.1, sdf_resolution=8, sdf_margin=margin)
+        fit(walk_obs, walk_obs.camera, body, scene=plane_mesh(0.0), config=cfg, progress=False,
+            motion_prior="none")  # fmt: skip
+        counts[margin] = len(builds)
+    assert counts[0.6] == 1 and counts[0.0] >= 2, counts
