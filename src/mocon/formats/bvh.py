@@ -81,8 +81,8 @@ _COMMON_NAMES: dict[str, str] = {
 _SPINE = ("spine1", "spine2", "spine3")
 
 
-def _canonical_name(name: str) -> str | None:
-    """SMPL joint name for a BVH joint name, or None."""
+def smpl_joint_name(name: str) -> str | None:
+    """SMPL joint name for a BVH (or other mocap skeleton's) joint name; None for spine and unknown joints."""
     base = name.rsplit(":", 1)[-1].rsplit("|", 1)[-1]
     low = base.lower()
     if low in _SPINE:  # spine joints are assigned by their place in the chain (_fill_spine)
@@ -240,7 +240,7 @@ def read_bvh(
     extra = dict(names or {})
     smpl_of: dict[int, int] = {}
     for i, b in enumerate(layout):
-        name = extra.get(b.Name) or _canonical_name(b.Name)
+        name = extra.get(b.Name) or smpl_joint_name(b.Name)
         if name in JOINT_INDEX and JOINT_INDEX[name] not in smpl_of:
             smpl_of[JOINT_INDEX[name]] = i
     for req in ("pelvis",):
