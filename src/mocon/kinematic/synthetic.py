@@ -17,7 +17,7 @@ import torch
 
 from mocon.body.model import BodyModel
 from mocon.errors import MoconError
-from mocon.kinematic.camera import Camera
+from mocon.kinematic.camera import DEFAULT_DIAGONAL_FOV_DEG, Camera
 from mocon.motion import Motion
 
 HeightFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -95,6 +95,29 @@ def orbit_camera(
     target = centre.copy()
     target[2] = 0.5 * (centre[2] + height)
     return Camera.look_at(eye, target, width=width, height=height_px)
+
+
+def pitched_camera(
+    joints: np.ndarray,
+    distance: float = 4.5,
+    azimuth_deg: float = -90.0,
+    height: float = 1.2,
+    pitch_deg: float = 0.0,
+    focal: float | None = None,
+    width: int = 1280,
+    height_px: int = 720,
+) -> Camera:
+    """A virtual camera ``distance`` metres from the motion's mean pelvis (horizontally, in the direction
+    ``azimuth_deg`` as in :func:`orbit_camera`), at ``height``, heading towards it and pitched down by
+    ``pitch_deg``; ``focal`` in pixels (default: the image-size guess of :mod:`mocon.kinematic.camera`)."""
+    centre = np.asarray(joints, dtype=np.float64)[:, 0].mean(axis=0)
+    a, p = np.radians(azimuth_deg), np.radians(pitch_deg)
+    eye = centre + distance * np.array([np.cos(a), np.sin(a), 0.0])
+    eye[2] = height
+    heading = -np.array([np.cos(a), np.sin(a), 0.0])
+    target = eye + np.cos(p) * heading - np.array([0.0, 0.0, np.sin(p)])
+    fov = DEFAULT_DIAGONAL_FOV_DEG if focal is None else 2.0 * np.degrees(np.arctan(0.5 * np.hypot(width, height_px) / focal))
+    return Camera.look_at(eye, target, width=width, height=height_px, fov_deg=float(fov))
 
 
 def observe(

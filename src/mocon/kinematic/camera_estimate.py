@@ -1,0 +1,270 @@
+r"""The camera estimated from the 2D keypoints themselves, for videos that come without a calibration.
+
+Model. The world is Z-up with the ground at ``z = 0``; the camera's centre is ``C = (0, 0, h)``, its
+heading is the world's +Y (a gauge: the ground plane fixes nothing about it), and it is pitched down by
+``theta`` and rolled by ``phi`` about its optical axis; square pixels, principal point ``(c_x, c_y)`` at
+the image centre, focal length ``f``:
+
+    R = [r', d', w],  w = (0, cos theta, -sin theta),  r = (1, 0, 0),  d = w x r,
+    r' = cos phi r + sin phi d,  d' = -sin phi r + cos phi d,        pi(X) = K R (X - C) (OpenCV's).
+
+A person on the ground is, per frame ``t``, a vertical stack of *levels* above a ground point
+``g_t = (x_t, y_t, 0)``: level ``k`` (ankles, hips, shoulders, head: the mean of its COCO-17 keypoints,
+``config/camera_estimate.yaml``) sits at ``g_t + z_k e_z``, ``z_k`` its height above the soles in the
+body model's standing pose (the body's proportions give the metric scale). With ``p_tk`` the observed
+level pixel, the estimate solves (``scipy.optimize.least_squares``, sparse Jacobian: frame ``t``'s
+residuals depend on the four camera parameters and ``g_t`` only)
+
+    min over (log f, theta, phi, log h, g_1..g_T) of
+        sum_tk rho(||pi(g_t + z_k e_z) - p_tk|| / sigma_px) + sum_j ((q_j - mu_j) / s_j)^2,
+
+``rho`` soft-L1 (per pixel coordinate; the stack is not exactly vertical: a walk leans and the feet are
+apart) and Gaussian priors on ``q = (log f, theta, phi, log h)`` (``f`` around the image-size guess of
+:mod:`mocon.kinematic.camera`).
+
+What the keypoints determine. For a level camera ``v_tk - c_y = f (h - z_k) / y_t``: the rows of one
+stack fix ``f / y_t`` and ``h`` together with the horizon row ``v_0 = c_y - f tan theta`` only as
+``v_0 + (f / y_t) h``, so the height and the horizon separate when the person's distance ``y_t`` varies
+(walking towards or away from the camera), else the priors decide. The focal length shows in the
+convergence of the verticals: pitched, they meet at the row ``c_y + f / tan theta``, and with the horizon
+``(v_vp - c_y)(c_y - v_0) = f^2``; for a level camera the image of any stack is unchanged by scaling
+``f`` and every ``g_t`` together, so ``f`` stays at its prior (the image-size guess).
+
+Too few usable frames (:class:`NoCameraEstimate`, naming why) fall back to
+:meth:`Camera.default_for_image` with a warning (:func:`camera_from_detections`).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from scipy.optimize import least_squares
+from scipy.sparse import lil_matrix
+
+from mocon import config as mconfig
+from mocon.body.model import BodyModel
+from mocon.body.skeleton import NUM_KEYPOINTS
+from mocon.errors import MoconError, refuse_unknown_fields
+from mocon.formats.keypoints import KeypointTrack
+from mocon.kinematic.camera import MIN_DEPTH, Camera, fov_focal
+
+# The file the estimated camera is written to, beside the outputs.
+ESTIMATED_CAMERA_FILE = "camera_estimated.json"
+FIELDS = ("levels", "ground_level_lift_m", "min_confidence", "min_levels", "min_frames", "max_frames",
+          "pixel_sigma", "body_offset_sigma_m", "prior", "init_pitch_deg", "bounds")  # fmt: skip
+PRIOR_FIELDS = ("focal_log_sigma", "pitch_deg", "pitch_sigma_deg", "roll_sigma_deg", "height_m",
+                "height_log_sigma")  # fmt: skip
+LEVEL_FIELDS = ("name", "keypoints")
+BOUND_FIELDS = ("focal_scale", "pitch_deg", "roll_deg", "height_m")
+NUM_CAMERA_PARAMS = 4  # log f, pitch, roll, log h
+# A ground point this close to the camera's plane (metres ahead) bounds the per-frame positions.
+MIN_GROUND_DISTANCE = 0.05
+
+
+class NoCameraEstimate(MoconError):
+    """The keypoints do not allow a camera estimate (the message says why)."""
+
+
+@dataclass(frozen=True)
+class CameraEstimateConfig:
+    """Levels, priors and bounds of the estimate; :meth:`default` reads ``config/camera_estimate.yaml``."""
+
+    levels: list[dict[str, Any]]  # name, keypoints (COCO-17 indices); the first on the ground
+    ground_level_lift_m: float
+    min_confidence: float
+    min_levels: int
+    min_frames: int
+    max_frames: int
+    pixel_sigma: float
+    body_offset_sigma_m: float
+    prior: dict[str, float]
+    init_pitch_deg: list[float]
+    bounds: dict[str, list[float]]
+
+    @classmethod
+    def default(cls, **overrides: Any) -> CameraEstimateConfig:
+        data = {**mconfig.load("camera_estimate"), **overrides}
+        src = "config camera_estimate"
+        refuse_unknown_fields(src, data, FIELDS)
+        refuse_unknown_fields(f"{src}: prior", data["prior"], PRIOR_FIELDS)
+        refuse_unknown_fields(f"{src}: bounds", data["bounds"], BOUND_FIELDS)
+        for i, level in enumerate(data["levels"]):
+            where = f"{src}: levels[{i}]"
+            if not isinstance(level, dict):
+                raise MoconError(f"{where} must be a mapping with 'name' and 'keypoints'")
+            refuse_unknown_fields(where, level, LEVEL_FIELDS)
+            idx = level.get("keypoints")
+            if not idx or any(not 0 <= int(k) < NUM_KEYPOINTS for k in idx):
+                raise MoconError(f"{where}: field 'keypoints' must list COCO-17 keypoints 0..16, got {idx}")
+        if len(data["levels"]) < 2 or not 2 <= int(data["min_levels"]) <= len(data["levels"]):
+            raise MoconError(f"{src}: 'min_levels' must be between 2 and the number of levels")
+        return cls(**{k: data[k] for k in FIELDS})
+
+
+@dataclass(frozen=True)
+class CameraEstimate:
+    camera: Camera
+    height_m: float
+    pitch_deg: float  # + looking down
+    roll_deg: float
+    focal_px: float
+    frames: int  # frames that entered the estimate
+    rms_px: float  # root mean square level reprojection error
+
+    def summary(self) -> str:
+        """One line: what was estimated."""
+        diag = math.hypot(self.camera.width, self.camera.height)
+        fov = math.degrees(2.0 * math.atan(0.5 * diag / self.focal_px))
+        return (f"camera estimated from {self.frames} frames: height {self.height_m:.2f} m, pitch "
+                f"{self.pitch_deg:.1f} deg down, roll {self.roll_deg:.1f} deg, focal {self.focal_px:.0f} px "
+                f"({fov:.0f} deg diagonal), level error {self.rms_px:.1f} px")  # fmt: skip
+
+
+def level_heights(body: BodyModel, cfg: CameraEstimateConfig) -> np.ndarray:
+    """(L,) height of each level above the soles in the body's rest pose (mean shape; canonical +Y up)."""
+    from mocon.kinematic.fit import FitConfig, foot_points  # local: fit imports camera modules
+
+    shape = body.zero_shape().to(torch.float64)
+    with torch.no_grad():
+        out = body(torch.zeros(1, 24, 3, dtype=torch.float64), torch.zeros(1, 3, dtype=torch.float64), shape)
+        sole = foot_points(body, out, shape, FitConfig.default())
+    kp_up = out.keypoints[0, :, 1].numpy()
+    heights = np.array([kp_up[level["keypoints"]].mean() for level in cfg.levels]) - float(sole[0, :, 1].min())
+    heights[0] += cfg.ground_level_lift_m
+    return heights
+
+
+def camera_rotation(pitch: float, roll: float) -> np.ndarray:
+    """World->camera rotation of a camera heading +Y, pitched down by ``pitch``, rolled by ``roll`` (rad)."""
+    w = np.array([0.0, math.cos(pitch), -math.sin(pitch)])
+    r = np.array([1.0, 0.0, 0.0])
+    d = np.cross(w, r)
+    return np.stack([math.cos(roll) * r + math.sin(roll) * d, -math.sin(roll) * r + math.cos(roll) * d, w])
+
+
+def _level_pixels(kp: np.ndarray, cfg: CameraEstimateConfig) -> tuple[np.ndarray, np.ndarray]:
+    """(T, L, 2) level pixels and (T, L) whether all of each level's keypoints are seen."""
+    seen = kp[..., 2] >= cfg.min_confidence
+    idx = [level["keypoints"] for level in cfg.levels]
+    pix = np.stack([kp[:, i, :2].mean(axis=1) for i in idx], axis=1)
+    ok = np.stack([seen[:, i].all(axis=1) for i in idx], axis=1)
+    return pix, ok
+
+
+def _initial(pix: np.ndarray, ok: np.ndarray, z: np.ndarray, f0: float, centre: np.ndarray, pitch: float,
+             cfg: CameraEstimateConfig) -> np.ndarray:  # fmt: skip
+    """Parameters for a start at ``pitch``: depth of each frame from its stack's pixel length at ``f0``,
+    the ground point below the back-projected ground level, the height that puts it on the ground."""
+    top = np.where(ok, z[None], -np.inf).argmax(axis=1)
+    rows = np.arange(len(pix))
+    length = np.linalg.norm(pix[:, 0] - pix[rows, top], axis=-1)
+    depth = f0 * (z[top] - z[0]) / np.maximum(length, 1.0)
+    rays = np.concatenate([(pix[:, 0] - centre) / f0, np.ones((len(pix), 1))], axis=-1)
+    ground = (rays * depth[:, None]) @ camera_rotation(pitch, 0.0)  # world offsets from the centre
+    lo, hi = cfg.bounds["height_m"]
+    h = float(np.clip(np.median(z[0] - ground[:, 2]), lo, hi))
+    y = np.maximum(ground[:, 1], 2 * MIN_GROUND_DISTANCE)
+    return np.concatenate([[math.log(f0), pitch, 0.0, math.log(h)], ground[:, 0], y, np.zeros(2 * len(y))])
+
+
+def estimate_camera(
+    keypoints: np.ndarray, width: int, height: int, body: BodyModel, cfg: CameraEstimateConfig | None = None
+) -> CameraEstimate:
+    """The camera (module docstring) from (T, 17, 3) keypoints x, y, confidence of a ``width`` x ``height``
+    video of one person on the ground. Raises :class:`NoCameraEstimate` when too few frames count."""
+    cfg = cfg or CameraEstimateConfig.default()
+    kp = np.asarray(keypoints, dtype=np.float64)
+    if kp.ndim != 3 or kp.shape[1:] != (NUM_KEYPOINTS, 3):
+        raise MoconError(f"keypoints must be (T, {NUM_KEYPOINTS}, 3), got {kp.shape}")
+    pix, ok = _level_pixels(kp, cfg)
+    names = [str(level["name"]) for level in cfg.levels]
+    use = ok[:, 0] & (ok.sum(axis=1) >= cfg.min_levels)
+    if use.sum() < cfg.min_frames:
+        raise NoCameraEstimate(
+            f"only {int(use.sum())} of {len(kp)} frames show the {names[0]} and {cfg.min_levels - 1} more of "
+            f"{', '.join(names[1:])} (confidence >= {cfg.min_confidence}); at least {cfg.min_frames} needed"
+        )
+    frames = np.flatnonzero(use)
+    if len(frames) > cfg.max_frames:
+        frames = frames[np.linspace(0, len(frames) - 1, cfg.max_frames).round().astype(int)]
+    pix, ok = pix[frames], ok[frames]
+    z = level_heights(body, cfg)
+    f0 = fov_focal(width, height)
+    centre = np.array([width / 2.0, height / 2.0])
+    T, L = ok.shape
+    above = np.arange(L)[None] > 0  # the levels above the ground one
+    pr, bd = cfg.prior, cfg.bounds
+    mu = np.array([math.log(f0), math.radians(pr["pitch_deg"]), 0.0, math.log(pr["height_m"])])
+    sigma = np.array([pr["focal_log_sigma"], math.radians(pr["pitch_sigma_deg"]),
+                      math.radians(pr["roll_sigma_deg"]), pr["height_log_sigma"]])  # fmt: skip
+
+    def project(p: np.ndarray) -> np.ndarray:
+        f, pitch, roll, h = math.exp(p[0]), p[1], p[2], math.exp(p[3])
+        R = camera_rotation(pitch, roll)
+        g = p[NUM_CAMERA_PARAMS:].reshape(4, T)  # x, y of the ground point; the body's offset from it
+        x = g[0, :, None] + np.where(above, g[2, :, None], 0.0)
+        y = g[1, :, None] + np.where(above, g[3, :, None], 0.0)
+        xc = np.stack(np.broadcast_arrays(x, y, z[None] - h), axis=-1) @ R.T
+        return f * xc[..., :2] / np.maximum(xc[..., 2:], MIN_DEPTH) + centre
+
+    def residuals(p: np.ndarray) -> np.ndarray:
+        r = np.where(ok[..., None], (project(p) - pix) / cfg.pixel_sigma, 0.0)
+        robust = r * np.sqrt(2.0 / (np.sqrt(1.0 + r * r) + 1.0))  # squares to soft-L1 2(sqrt(1+r^2)-1)
+        offset = p[NUM_CAMERA_PARAMS + 2 * T :] / cfg.body_offset_sigma_m
+        return np.concatenate([robust.reshape(-1), offset, (p[:NUM_CAMERA_PARAMS] - mu) / sigma])
+
+    n_data = 2 * T * L
+    sparsity = lil_matrix((n_data + 2 * T + NUM_CAMERA_PARAMS, NUM_CAMERA_PARAMS + 4 * T), dtype=int)
+    sparsity[:n_data, :NUM_CAMERA_PARAMS] = 1
+    rows = np.arange(n_data).reshape(T, 2 * L)
+    for block in range(4):
+        sparsity[rows.reshape(-1), np.repeat(NUM_CAMERA_PARAMS + block * T + np.arange(T), 2 * L)] = 1
+    offsets = NUM_CAMERA_PARAMS + 2 * T + np.arange(2 * T)
+    sparsity[n_data + np.arange(2 * T), offsets] = 1
+    sparsity[n_data + 2 * T + np.arange(NUM_CAMERA_PARAMS), np.arange(NUM_CAMERA_PARAMS)] = 1
+    lower = np.concatenate([[math.log(f0 * bd["focal_scale"][0]), math.radians(bd["pitch_deg"][0]),
+                             math.radians(bd["roll_deg"][0]), math.log(bd["height_m"][0])],
+                            np.full(T, -np.inf), np.full(T, MIN_GROUND_DISTANCE), np.full(2 * T, -np.inf)])  # fmt: skip
+    upper = np.concatenate([[math.log(f0 * bd["focal_scale"][1]), math.radians(bd["pitch_deg"][1]),
+                             math.radians(bd["roll_deg"][1]), math.log(bd["height_m"][1])],
+                            np.full(4 * T, np.inf)])  # fmt: skip
+    best = None
+    for start in cfg.init_pitch_deg:
+        x0 = np.clip(_initial(pix, ok, z, f0, centre, math.radians(start), cfg), lower + 1e-9, upper - 1e-9)
+        sol = least_squares(residuals, x0, jac_sparsity=sparsity, bounds=(lower, upper), method="trf",
+                            x_scale="jac")  # fmt: skip
+        if best is None or sol.cost < best.cost:
+            best = sol
+    assert best is not None
+    p = best.x
+    err = np.linalg.norm(project(p) - pix, axis=-1)[ok]
+    f, pitch, roll, h = math.exp(p[0]), p[1], p[2], math.exp(p[3])
+    R = camera_rotation(pitch, roll)
+    K = np.array([[f, 0.0, centre[0]], [0.0, f, centre[1]], [0.0, 0.0, 1.0]])
+    camera = Camera(K=K, R=R, t=-R @ np.array([0.0, 0.0, h]), width=width, height=height)
+    return CameraEstimate(camera, h, math.degrees(pitch), math.degrees(roll), f, T,
+                          float(np.sqrt(np.mean(err**2))))  # fmt: skip
+
+
+def camera_from_detections(track: KeypointTrack, body: BodyModel, out_dir: Path) -> Camera:
+    """The estimated camera of ``track``, printed (one line) and written to ``out_dir`` /
+    :data:`ESTIMATED_CAMERA_FILE`; when there is none, the default camera with a warning saying why."""
+    if not (track.width and track.height):
+        raise MoconError(f"{track.source}: no image size in the keypoint file; pass --camera CAMERA.json")
+    width, height = int(track.width), int(track.height)
+    try:
+        est = estimate_camera(track.keypoints, width, height, body)
+    except NoCameraEstimate as exc:
+        print(f"warning: {track.source}: no camera estimate ({exc}); assuming a level camera 1 m above "
+              "the ground with the image-size focal length", file=sys.stderr)  # fmt: skip
+        return Camera.default_for_image(width, height)
+    path = Path(out_dir) / ESTIMATED_CAMERA_FILE
+    est.camera.save(path)
+    print(f"{est.summary()} -> {path}")
+    return est.camera
