@@ -4,8 +4,11 @@ Keypoints: our ``kp.json``, AlphaPose / OpenPose / COCO JSON (via :mod:`mocon.fo
 an ``.npy`` / ``.npz`` array (T, 17, 3) of x, y, confidence (npz key ``keypoints``, optional ``fps``).
 Camera: ``--camera FILE`` (our JSON, an OpenCV calibration, an Anipose / Pose2Sim TOML as
 ``FILE#NAME``; see :mod:`mocon.kinematic.camera_files`; distorted keypoints are undistorted), else the
-default camera for the image size (``--width``/``--height`` or the track's), 1 m above the ground
-looking along +Y. Scene for the stage-4 interaction term and the penetration term: ``--scene MESH``,
+camera estimated from the keypoints (:mod:`mocon.kinematic.camera_estimate`: height, pitch, roll, focal
+length for the image size, ``--width``/``--height`` or the track's), printed and written as
+``camera_estimated.json`` beside the output; when too few frames allow it, the default camera (level,
+1 m above the ground, looking along +Y) with a warning.
+Scene for the stage-4 interaction term and the penetration term: ``--scene MESH``,
 ``--stairs HEIGHT,DEPTH,COUNT`` (the simulator's :class:`mocon.sim.terrain.Stairs` with its default
 placement, on a floor at ``z = 0``), else the ground plane ``z = --ground`` (``--no-scene`` turns both
 terms off).
@@ -16,6 +19,7 @@ The output is written atomically.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -59,7 +63,7 @@ def fit(
     """Fit a reference motion (pose, global rotation/translation, one shape) to 2D keypoints."""
     from mocon.body import load_body_model
     from mocon.formats.keypoints import read_keypoints
-    from mocon.kinematic.camera import Camera
+    from mocon.kinematic.camera_estimate import camera_from_detections
     from mocon.kinematic.camera_files import camera_for_track
     from mocon.kinematic.fit import FitConfig, check_keypoints
     from mocon.kinematic.fit import fit as run_fit
@@ -74,11 +78,13 @@ def fit(
         cam, track = camera_for_track(camera, track)
     kp, kp_fps, size = track.keypoints, track.fps, (track.width, track.height)
     kp = check_keypoints(kp, frames, source=str(keypoints))
+    body = load_body_model(body_model)
     if camera is None:
         w, h = (width, height) if width and height else size
         if not (w and h):
             raise MoconError("no camera: give --camera, or --width and --height of the images")
-        cam = Camera.default_for_image(int(w), int(h))
+        track = replace(track, keypoints=kp, width=int(w), height=int(h))
+        cam = camera_from_detections(track, body, output.parent)
     if no_scene:
         mesh = None
     elif scene is not None:
@@ -93,7 +99,6 @@ def fit(
             raise MoconError(f"--motion-prior {motion_prior}: no such weights file (or 'none', 'default')")
         overrides["motion_prior"] = motion_prior
     cfg = FitConfig.default(iterations_scale=iterations_scale, **overrides)
-    body = load_body_model(body_model)
     res = run_fit(
         kp, cam, body, fps=fps or kp_fps, scene=mesh, config=cfg, progress=not quiet, num_frames=frames
     )

@@ -135,7 +135,8 @@ def level_heights(body: BodyModel, cfg: CameraEstimateConfig) -> np.ndarray:
         out = body(torch.zeros(1, 24, 3, dtype=torch.float64), torch.zeros(1, 3, dtype=torch.float64), shape)
         sole = foot_points(body, out, shape, FitConfig.default())
     kp_up = out.keypoints[0, :, 1].numpy()
-    heights = np.array([kp_up[level["keypoints"]].mean() for level in cfg.levels]) - float(sole[0, :, 1].min())
+    heights = np.array([kp_up[level["keypoints"]].mean() for level in cfg.levels])
+    heights -= float(sole[0, :, 1].min())
     heights[0] += cfg.ground_level_lift_m
     return heights
 
@@ -230,7 +231,8 @@ def estimate_camera(
     sparsity[n_data + 2 * T + np.arange(NUM_CAMERA_PARAMS), np.arange(NUM_CAMERA_PARAMS)] = 1
     lower = np.concatenate([[math.log(f0 * bd["focal_scale"][0]), math.radians(bd["pitch_deg"][0]),
                              math.radians(bd["roll_deg"][0]), math.log(bd["height_m"][0])],
-                            np.full(T, -np.inf), np.full(T, MIN_GROUND_DISTANCE), np.full(2 * T, -np.inf)])  # fmt: skip
+                            np.full(T, -np.inf), np.full(T, MIN_GROUND_DISTANCE),
+                            np.full(2 * T, -np.inf)])  # fmt: skip
     upper = np.concatenate([[math.log(f0 * bd["focal_scale"][1]), math.radians(bd["pitch_deg"][1]),
                              math.radians(bd["roll_deg"][1]), math.log(bd["height_m"][1])],
                             np.full(4 * T, np.inf)])  # fmt: skip

@@ -116,7 +116,8 @@ def pitched_camera(
     eye[2] = height
     heading = -np.array([np.cos(a), np.sin(a), 0.0])
     target = eye + np.cos(p) * heading - np.array([0.0, 0.0, np.sin(p)])
-    fov = DEFAULT_DIAGONAL_FOV_DEG if focal is None else 2.0 * np.degrees(np.arctan(0.5 * np.hypot(width, height_px) / focal))
+    half_diag = 0.5 * np.hypot(width, height_px)
+    fov = DEFAULT_DIAGONAL_FOV_DEG if focal is None else 2.0 * np.degrees(np.arctan(half_diag / focal))
     return Camera.look_at(eye, target, width=width, height=height_px, fov_deg=float(fov))
 
 

@@ -89,15 +89,16 @@ def _body_for(motion: Motion, opts: CaptureOptions) -> tuple[BodyModel, Motion]:
     return body, motion
 
 
-def _camera_for(opts: CaptureOptions, track: KeypointTrack) -> tuple[Camera, KeypointTrack]:
-    """The camera, and the track undistorted for it (a camera file with lens distortion)."""
+def _camera_for(opts: CaptureOptions, track: KeypointTrack, out: Path) -> tuple[Camera, KeypointTrack]:
+    """The camera, and the track undistorted for it (a camera file with lens distortion); without a
+    camera file the one estimated from the keypoints, written to ``out`` (``camera_estimated.json``)."""
     if opts.camera is not None:
         from mocon.kinematic.camera_files import camera_for_track
 
         return camera_for_track(opts.camera, track)
-    if not (track.width and track.height):
-        raise MoconError(f"{track.source}: no image size in the keypoint file; pass --camera CAMERA.json")
-    return Camera.default_for_image(int(track.width), int(track.height)), track
+    from mocon.kinematic.camera_estimate import camera_from_detections
+
+    return camera_from_detections(track, load_body_model("free"), out), track
 
 
 def _fit_reference(track: KeypointTrack, camera: Camera, body: BodyModel, opts: CaptureOptions) -> Motion:
@@ -147,7 +148,7 @@ def make_reference(
         if opts.max_frames:
             track = KeypointTrack(track.keypoints[: opts.max_frames], track.fps, track.width, track.height,
                                   track.source)  # fmt: skip
-    camera, track = _camera_for(opts, track)
+    camera, track = _camera_for(opts, track, out)
     if ref_path.is_file():
         motion = Motion.load(ref_path)
     else:

@@ -1,0 +1,93 @@
+"""The camera estimated from the keypoints (mocon.kinematic.camera_estimate) on synthetic views of the
+DeepMimic walk, its camera file, and ``mocon fit`` without ``--camera``."""
+
+import numpy as np
+import pytest
+
+from mocon.cli import main
+from mocon.formats.deepmimic import load_deepmimic
+from mocon.kinematic import synthetic
+from mocon.kinematic.camera import Camera, fov_focal
+from mocon.kinematic.camera_estimate import ESTIMATED_CAMERA_FILE, camera_from_detections, estimate_camera
+from mocon.kinematic.camera_files import load_camera
+from test_kinematic_helpers import body_model
+
+F0 = fov_focal(1280, 720)  # the image-size focal guess
+
+
+@pytest.fixture(scope="module")
+def body():
+    return body_model()
+
+
+@pytest.fixture(scope="module")
+def walk(body):
+    m = synthetic.place_on_ground(load_deepmimic("walk", fps=30.0, body=body), body)
+    return m, synthetic.pose(m, body).joints.numpy()
+
+
+def _view(walk, body, h, pitch, focal_scale, distance, azimuth, seed=0):
+    m, joints = walk
+    cam = synthetic.pitched_camera(joints, distance, azimuth, h, pitch, focal_scale * F0)
+    return synthetic.observe(m, body, cam, noise_px=3.0, dropout=0.05, seed=seed)
+
+
+# (camera height m, pitch deg down, focal / image-size guess, distance m, azimuth deg): walks that come
+# nearer or go away (a walk across the view at one distance leaves the height to the prior).
+CASES = [(0.8, 0.0, 1.0, 4.0, -60.0), (1.5, 10.0, 1.0, 4.0, -45.0), (2.0, 20.0, 0.8, 3.3, -60.0)]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_estimate_recovers_a_virtual_camera(walk, body, case):
+    """3 px noise, 5% drop-outs. Measured (experiments/camera_estimate_synthetic.py, seed 0): height
+    +4.5 / -4.1 / -9.3 %, pitch +0.4 / +0.2 / -1.3 deg, focal -13 / -14 / -13 %."""
+    h, pitch, fs, dist, az = case
+    obs = _view(walk, body, *case)
+    est = estimate_camera(obs.keypoints, obs.camera.width, obs.camera.height, body)
+    assert abs(est.height_m / h - 1.0) < 0.15, est.summary()
+    assert abs(est.pitch_deg - pitch) < 4.0, est.summary()
+    assert abs(est.focal_px / (fs * F0) - 1.0) < 0.15, est.summary()
+    assert abs(est.roll_deg) < 3.0, est.summary()
+    # the camera it builds is the one it reports: centre at the height, the ground ahead of it
+    assert est.camera.center == pytest.approx([0.0, 0.0, est.height_m])
+    assert est.camera.focal == pytest.approx(est.focal_px)
+    assert (est.camera.depth(np.array([[0.0, 4.0, 0.0]])) > 0).all()
+
+
+def test_estimated_camera_file_round_trips_and_too_few_frames_fall_back(walk, body, tmp_path, capsys):
+    obs = _view(walk, body, *CASES[1])
+    track = obs.track()
+    cam = camera_from_detections(track, body, tmp_path)
+    out = capsys.readouterr().out
+    assert out.startswith("camera estimated from ") and out.count("\n") == 1
+    loaded = load_camera(tmp_path / ESTIMATED_CAMERA_FILE, image_size=(1280, 720))
+    assert not loaded.distorted
+    for name in ("K", "R", "t"):
+        np.testing.assert_allclose(getattr(loaded.camera, name), getattr(cam, name), atol=1e-12)
+
+    blind = track.keypoints.copy()
+    blind[5:, 15:17] = 0.0  # no ankles after frame 4: no ground level
+    (tmp_path / "none").mkdir()
+    fallback = camera_from_detections(type(track)(blind, 30.0, 1280, 720, "blind"), body, tmp_path / "none")
+    err = capsys.readouterr().err
+    assert "warning: blind: no camera estimate (only " in err
+    assert "of 39 frames show the ankles and 2 more of hips, shoulders, head" in err and "8 needed" in err
+    default = Camera.default_for_image(1280, 720)
+    np.testing.assert_allclose(fallback.R, default.R)
+    np.testing.assert_allclose(fallback.t, default.t)
+    assert not list((tmp_path / "none").iterdir())
+
+
+def test_cli_fit_without_camera_writes_the_estimate(walk, body, tmp_path, capsys):
+    obs = _view(walk, body, *CASES[1])
+    kp = tmp_path / "kp.npz"
+    np.savez(kp, keypoints=obs.keypoints[:20], fps=30.0)
+    out = tmp_path / "out" / "ref.npz"
+    args = ["fit", str(kp), "-o", str(out), "--width", "1280", "--height", "720", "--quiet",
+            "--iterations-scale", "0.1", "--no-scene", "--motion-prior", "none"]  # fmt: skip
+    assert main(args) == 0
+    assert out.is_file()
+    assert "camera estimated from 18 frames" in capsys.readouterr().out  # 2 miss an ankle or a hip
+    cam = load_camera(out.parent / ESTIMATED_CAMERA_FILE).camera
+    assert (cam.width, cam.height) == (1280, 720)
+    assert 1.0 < cam.center[2] < 2.0
