@@ -4,7 +4,9 @@ import pytest
 from mocon.body import load_body_model
 from mocon.body.skeleton import END_EFFECTORS
 from mocon.character import build_character
+from mocon.errors import MoconError
 from mocon.sim import Simulator
+from mocon.sim.rollout import substep_targets
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +44,29 @@ def test_thread_count_does_not_change_results(sim):
     with Simulator(sim.character, nthread=0) as serial:
         fb0 = serial.frame(_starts(sim), targets)
     assert np.array_equal(fb0.state, fb2.state)
+
+
+def test_ramped_targets_reach_the_target_at_the_frame_end(sim):
+    """A ramp from the target itself is the held target; a ramp from rest moves the joint less than
+    the held step does within the same frame, and the controls are the line between the two."""
+    rng = np.random.default_rng(3)
+    starts = _starts(sim)
+    targets = rng.normal(scale=0.3, size=(2, 4, 51))
+    held = sim.frame(starts, targets)
+    same = sim.frame(starts, targets, start_targets=targets[:, 0])
+    assert np.array_equal(held.state[:, 0], same.state[:, 0])
+    assert not np.array_equal(held.state[:, 1], same.state[:, 1])
+    ctrl = substep_targets(targets, np.zeros((2, 51)), sim.substeps)  # (2, 4, 8, 51)
+    np.testing.assert_allclose(ctrl[:, :, -1], targets)
+    np.testing.assert_allclose(ctrl[:, :, 3], targets * 4 / sim.substeps)
+    still = np.repeat(sim.standing_state()[None], 2, axis=0)
+    knee = np.zeros((2, 1, 51))
+    knee[:, 0, 3] = 1.0  # left knee flexion target 1 rad from a resting knee at 0
+    step = sim.frame(still, knee).state[:, 0, 6 + 3]
+    ramp = sim.frame(still, knee, start_targets=np.zeros((2, 51))).state[:, 0, 6 + 3]
+    assert np.all(ramp > 0) and np.all(ramp < 0.7 * step)
+    with pytest.raises(MoconError, match="start targets"):
+        sim.frame(starts, targets, start_targets=np.zeros((3, 51)))
 
 
 def test_frame_batch_contents(sim):

@@ -15,6 +15,13 @@ max_resampling: 100      # redraws of candidates whose rollout is invalid (explo
 # 0.03/0.03 (experiments/diagnose_tracking.py). 0 = the paper's q_bar = q~ + dq. The corrections dq
 # (what samplers and the prior produce) are relative to this lead target.
 target_lead: 0.1         # s
+# The PD target within a frame: held (false: the paper's piecewise-constant target, a step every 33
+# ms) or ramped linearly over the frame's 8 control steps from the previous frame's target (true;
+# mocon.sim.rollout.substep_targets). Uniform, N=1000, K=20, 2 trials (bench/fidelity.py), held ->
+# ramped: walk 25.5 -> 23.2 mm, e_S 8.5 -> 8.1; jump 57 -> 47; kick 89 -> 70; punch 32.7 -> 31.2 mm,
+# e_S 11.4 -> 9.8; seeds 2-5 as well: run 3/6 -> 2/6 (a toss-up), kick 0/6 both (seeds 2-5: 72 -> 59
+# mm); make demo (seed 0 / 1): 71.2 / 73.6 -> 66.5 / 76.6 mm, e_S 14.1 / 15.3 -> 12.7 / 13.1.
+ramp_targets: true
 # Shift the reference vertically onto flat ground (mocon.control.grounding): none; clip (one shift: the
 # lowest foot point over the clip on z = 0; DeepMimic walk on FreeBody sinks 17.5 mm); stance (per
 # frame: the planted foot on z = 0, interpolated through flight). With clip, the kick's stance foot

@@ -143,11 +143,14 @@ class SimDynamics:
             )
         return out.keypoints.numpy().astype(np.float64)
 
-    def rollout(self, states: np.ndarray, targets: np.ndarray) -> Rollout:
-        """(K, 114) start states, (K, m, 51) targets -> the K*m end results (state-major order)."""
+    def rollout(
+        self, states: np.ndarray, targets: np.ndarray, start_targets: np.ndarray | None = None
+    ) -> Rollout:
+        """(K, 114) start states, (K, m, 51) targets -> the K*m end results (state-major order);
+        ``start_targets`` (K, 51): the targets ramp from these over the frame (None: held)."""
         k = states.shape[0]
         targets = np.asarray(targets, dtype=np.float64).reshape(k, -1, NUM_ACTUATED_DOF)
-        fb = self.sim.frame(states, targets)
+        fb = self.sim.frame(states, targets, start_targets=start_targets)
         b = k * targets.shape[1]
         self.rollouts += b
         s = fb.state.reshape(b, -1)

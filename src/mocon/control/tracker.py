@@ -71,9 +71,12 @@ class Dynamics(Protocol):
     def features(self, states: np.ndarray) -> Features:
         """Kinematic features (joints, CoM, velocities, keypoints) of (B, 114) states."""
 
-    def rollout(self, states: np.ndarray, targets: np.ndarray) -> Rollout:
+    def rollout(
+        self, states: np.ndarray, targets: np.ndarray, start_targets: np.ndarray | None = None
+    ) -> Rollout:
         """Simulate (K, 114) start states under (K, m, 51) PD targets for one sampling frame; the
-        K*m results in state-major order."""
+        K*m results in state-major order. With ``start_targets`` (K, 51), the targets in force when
+        the frame starts, the PD target ramps linearly from them to ``targets`` over the frame."""
 
     def to_motion(self, states: np.ndarray, like: Motion) -> Motion:
         """A Motion (body pose per frame) from (T, 114) states, shape/fps/body model from ``like``."""
@@ -102,6 +105,7 @@ class TrackSettings:
     planted_max_speed: float = 0.2  # m/s: ... and this slow is planted (foot_slide term)
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
     smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
+    ramp_targets: bool = False  # PD target ramped over each frame from the previous one (else held)
 
     @classmethod
     def from_config(cls, **overrides: Any) -> TrackSettings:
@@ -126,6 +130,7 @@ class TrackSettings:
             planted_max_speed=float(c["planted"]["max_speed"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
             smooth_reference=float(c["smooth_reference"]),
+            ramp_targets=bool(c["ramp_targets"]),
         )
         for k, v in overrides.items():
             if v is None:
@@ -314,8 +319,12 @@ class Tracker:
         loss = np.where(bad | failed, np.inf, loss)
         return loss, np.stack([terms[k] for k in TERMS], axis=1), failed & ~bad
 
-    def _simulate(self, states: np.ndarray, corr: np.ndarray, t: int) -> Rollout:
-        return self.dyn.rollout(states, self.base_targets[t][None, None] + corr)
+    def _simulate(self, states: np.ndarray, corr: np.ndarray, t: int, previous: np.ndarray) -> Rollout:
+        """Candidates (K, m, 51) ``corr`` from start states (K, 114) reached with corrections
+        ``previous`` (K, 51) at frame ``t - 1``: the PD target ``q_bar_t = base_t + dq`` is held over
+        the frame or, with ``ramp_targets``, ramped to it from ``base_{t-1} + dq_{t-1}``."""
+        start = self.base_targets[t - 1][None] + previous if self.settings.ramp_targets else None
+        return self.dyn.rollout(states, self.base_targets[t][None, None] + corr, start)
 
     def step(self, beam: Beam, t: int, rng: np.random.Generator, first: bool = False) -> Beam | None:
         """Search frame ``t`` from the saved ``beam``; the next beam, or None when every candidate failed."""
@@ -334,7 +343,7 @@ class Tracker:
             k, m, _ = corr.shape
             if k != kb:
                 raise MoconError(f"sampler {self.sampler.name!r} returned {k} start states, expected {kb}")
-            roll = self._simulate(beam.states, corr, t)
+            roll = self._simulate(beam.states, corr, t, beam.corrections)
             loss, terms, _ = self._score(t, roll, np.repeat(start, m, axis=0))
             loss, terms = loss.reshape(k, m), terms.reshape(k, m, -1)
             # redraw candidates whose rollout blew up (pycma-style rejection sampling)
@@ -346,7 +355,7 @@ class Tracker:
                 fresh = self.sampler.redraw(ki, rng)
                 corr = corr.copy()
                 corr[ki, mi] = fresh
-                sub = self.dyn.rollout(beam.states[ki], (self.base_targets[t][None] + fresh)[:, None])
+                sub = self._simulate(beam.states[ki], fresh[:, None], t, beam.corrections[ki])
                 sl, st, _ = self._score(t, sub, start[ki])
                 flat = ki * m + mi
                 roll = _merge(roll, sub, flat)

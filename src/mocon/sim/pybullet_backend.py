@@ -60,7 +60,14 @@ import numpy as np
 from mocon.body.skeleton import MOVABLE_JOINTS
 from mocon.errors import MoconError
 from mocon.sim.mjcf import character_mjcf
-from mocon.sim.rollout import FrameBatch, Kinematics, compile_model, frame_args, frame_batch
+from mocon.sim.rollout import (
+    FrameBatch,
+    Kinematics,
+    compile_model,
+    frame_args,
+    frame_batch,
+    substep_targets,
+)
 from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
 NUM_MOVABLE = len(MOVABLE_JOINTS)
@@ -551,7 +558,7 @@ class BulletWorld:
         self, starts: np.ndarray, qpos: np.ndarray, index: np.ndarray, targets: np.ndarray
     ) -> dict[str, np.ndarray]:
         """Simulate one frame for each candidate ``i``: start ``starts[index[i]]`` (raw; ``qpos[index[i]]``
-        in MuJoCo's layout), target ``targets[i]``.
+        in MuJoCo's layout), target ``targets[i, j]`` at control step ``j`` (B, substeps, 51).
 
         Returns raw end states (B, RAW_DIM), foot contact (B, 2) and valid (B,).
         """
@@ -572,8 +579,8 @@ class BulletWorld:
                     f_start[k] = self.probe_external(saved[k], hold)
                 self.restore(saved[k])
                 self.reset_pd_memory(*f_start[k])
-                for _ in range(self.substeps):
-                    left, right = self.step(targets[i])
+                for j in range(self.substeps):
+                    left, right = self.step(targets[i, j])
                     contact[i, 0] |= left
                     contact[i, 1] |= right
                     lin, ang = p.getBaseVelocity(self.body, physicsClientId=c)
@@ -776,12 +783,16 @@ class PyBulletSimulator:
         return self.from_raw(self.world.get_raw())
 
     # -- simulation
-    def frame(self, states: np.ndarray, targets: np.ndarray) -> FrameBatch:
+    def frame(
+        self, states: np.ndarray, targets: np.ndarray, *, start_targets: np.ndarray | None = None
+    ) -> FrameBatch:
         """Simulate one sampling frame for every (start state, target) pair.
 
         Args:
             states: (K, 114) start states (or (114,) for K = 1).
             targets: (K, N, 51) axis-angle joint targets, or (N, 51) shared by every start state.
+            start_targets: (K, 51) targets in force when the frame starts: the target ramps from
+                them to ``targets`` over the frame (:func:`~mocon.sim.rollout.substep_targets`).
         """
         if self._closed:
             raise MoconError("simulator is closed")
@@ -792,7 +803,8 @@ class PyBulletSimulator:
         starts = self.to_raw(s)
         qpos, _ = self.map.to_mujoco(s)
         index = np.repeat(np.arange(k), n)
-        flat = np.ascontiguousarray(t.reshape(b, t.shape[2]))
+        flat = substep_targets(t, start_targets, self.substeps).reshape(b, self.substeps, t.shape[2])
+        flat = np.ascontiguousarray(flat)
         if self._pool is None:
             res = self.world.run(starts, qpos, index, flat)
         else:

@@ -156,6 +156,23 @@ def frame_args(states: Any, targets: Any, nu: int) -> tuple[np.ndarray, np.ndarr
     return s, t
 
 
+def substep_targets(targets: np.ndarray, start_targets: np.ndarray | None, substeps: int) -> np.ndarray:
+    """The PD target of every control step of a frame, (K, N, substeps, nu), from the frame's targets
+    (K, N, nu): held for the whole frame (``start_targets`` None, the paper's piecewise-constant
+    target), or ramped linearly from the target in force at the frame's start (K, nu), one per start
+    state, ``q_bar_i = a + (i / S) (q_bar - a)`` at step ``i = 1..S``, so that the target is continuous
+    from frame to frame and reaches this frame's at its end."""
+    t = np.asarray(targets, dtype=np.float64)
+    k, _, nu = t.shape
+    if start_targets is None:
+        return np.repeat(t[:, :, None], substeps, axis=2)
+    a = np.asarray(start_targets, dtype=np.float64)
+    if a.shape != (k, nu):
+        raise MoconError(f"start targets must be (K={k}, {nu}), got {a.shape}")
+    w = (np.arange(1, substeps + 1) / substeps)[None, None, :, None]
+    return a[:, None, None] + w * (t[:, :, None] - a[:, None, None])
+
+
 def frame_batch(
     state: np.ndarray, qpos: np.ndarray, qvel: np.ndarray, kin: dict[str, np.ndarray],
     contact: np.ndarray, valid: np.ndarray, k: int, n: int,
@@ -255,6 +272,7 @@ class Simulator:
         *,
         warmstart: np.ndarray | None = None,
         chunk_size: int | None = None,
+        start_targets: np.ndarray | None = None,
     ) -> FrameBatch:
         """Simulate one sampling frame for every (start state, target) pair.
 
@@ -262,13 +280,16 @@ class Simulator:
             states: (K, 114) start states (or (114,) for K = 1).
             targets: (K, N, 51) axis-angle joint targets, or (N, 51) shared by every start state.
             warmstart: (K, nv) MuJoCo ``qacc_warmstart`` per start state (default zeros).
+            start_targets: (K, 51) targets in force when the frame starts: the target ramps from
+                them to ``targets`` over the frame (:func:`substep_targets`); None holds ``targets``.
         """
         s, t = frame_args(states, targets, self.model.nu)
         k = s.shape[0]
         n = t.shape[1]
         b = k * n
         init = np.repeat(self.full_state(s), n, axis=0)
-        ctrl = np.ascontiguousarray(t.reshape(b, 1, self.model.nu).repeat(self.substeps, axis=1))
+        ctrl = substep_targets(t, start_targets, self.substeps).reshape(b, self.substeps, self.model.nu)
+        ctrl = np.ascontiguousarray(ctrl)
         ws = (
             np.zeros((b, self.model.nv))
             if warmstart is None
