@@ -1,7 +1,8 @@
 """The camera estimate (mocon.kinematic.camera_estimate) on synthetic views of a DeepMimic walk.
 
 Each case is a virtual camera (height, pitch, focal length, distance, azimuth) looking at the walk with
-Gaussian pixel noise and drop-outs; prints the true and estimated height, pitch, roll and focal length.
+Gaussian pixel noise and drop-outs; prints the true and estimated height, pitch, roll and focal length
+and which of them the keypoints did not determine (held at the prior).
 ``--fit I`` also fits the walk of case I (shipped fit.yaml, ground plane) with the true camera, the
 estimated one and the old default (level, 1 m up, image-size focal length) and prints MPJPE / PA-MPJPE
 (mm; root-relative joints in each fit's own camera frame, so the gauge of the estimate's world, its
@@ -38,7 +39,12 @@ CASES = [
     (1.6, 12.0, 1.2, 4.0, -135.0),
     (2.0, 20.0, 0.8, 3.3, -60.0),
     (2.0, 25.0, 0.75, 2.6, -120.0),
-    (1.5, 10.0, 1.0, 4.0, -90.0),  # a walk across the view: one distance (module docstring)
+    # walks across the view at one distance (module docstring): the height is not determined
+    (1.5, 10.0, 1.0, 4.0, -90.0),
+    (1.2, 0.0, 1.0, 4.5, -90.0),  # the standard test camera's height (synthetic.orbit_camera)
+    (1.0, 5.0, 1.0, 4.0, -90.0),
+    (2.0, 20.0, 1.0, 4.0, -90.0),
+    (2.5, 30.0, 0.8, 5.0, -90.0),
 ]
 
 
@@ -68,7 +74,7 @@ def main() -> None:
             print(f"h {h:.1f} pitch {pitch:4.1f} f {cam.focal:6.0f} d {dist} az {az:6.1f} | est h "
                   f"{est.height_m:.2f} ({100 * e[0]:+5.1f}%) pitch {est.pitch_deg:5.1f} ({e[1]:+5.1f}) roll "
                   f"{est.roll_deg:+5.1f} f {est.focal_px:6.0f} ({100 * e[3]:+5.1f}%) "
-                  f"rms {est.rms_px:4.1f} px {est.frames} fr ({dt:.2f} s)")
+                  f"rms {est.rms_px:4.1f} px {est.frames} fr ({dt:.2f} s) held {', '.join(est.held) or '-'}")
             if args.fit == len(errs) - 1 and seed == 0:
                 compare_fits(obs, body, est.camera)
     a = np.abs(np.array(errs))

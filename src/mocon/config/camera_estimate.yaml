@@ -38,6 +38,17 @@ prior:
   roll_sigma_deg: 3.0
   height_m: 1.4
   height_log_sigma: 0.3
+# A camera parameter whose posterior std exceeds its bound here is not determined by the keypoints:
+# held at its prior mean (above; the focal length at the image-size guess) and the rest solved again.
+# The std is the Gauss-Newton one: (J^T J)^-1 at the solution with all four free, J the Jacobian of
+# all residuals above incl. the priors, the ground points marginalised. focal and height in log (0.1: 10%), pitch and roll in degrees.
+# Measured (experiments/camera_estimate_synthetic.py, 3 px noise): height 0.03-0.09 on walks towards
+# or away from the camera, 0.15-0.25 across the view at one distance.
+max_posterior_std:
+  focal_log: 0.1
+  pitch_deg: 5.0
+  roll_deg: 2.0
+  height_log: 0.1
 # Starting pitches of the solver (the lowest cost wins).
 init_pitch_deg: [0.0, 20.0]
 bounds:

@@ -57,12 +57,18 @@ from mocon.kinematic.camera import MIN_DEPTH, Camera, fov_focal
 # The file the estimated camera is written to, beside the outputs.
 ESTIMATED_CAMERA_FILE = "camera_estimated.json"
 FIELDS = ("levels", "ground_level_lift_m", "min_confidence", "min_levels", "min_frames", "max_frames",
-          "pixel_sigma", "body_offset_sigma_m", "prior", "init_pitch_deg", "bounds")  # fmt: skip
+          "pixel_sigma", "body_offset_sigma_m", "prior", "max_posterior_std", "init_pitch_deg",
+          "bounds")  # fmt: skip
 PRIOR_FIELDS = ("focal_log_sigma", "pitch_deg", "pitch_sigma_deg", "roll_sigma_deg", "height_m",
                 "height_log_sigma")  # fmt: skip
 LEVEL_FIELDS = ("name", "keypoints")
 BOUND_FIELDS = ("focal_scale", "pitch_deg", "roll_deg", "height_m")
 NUM_CAMERA_PARAMS = 4  # log f, pitch, roll, log h
+PARAM_NAMES = ("focal", "pitch", "roll", "height")
+MAX_STD_FIELDS = ("focal_log", "pitch_deg", "roll_deg", "height_log")  # config max_posterior_std, in order
+# What the summary adds to why a held parameter was not determined (module docstring).
+HELD_HINT = {"height": ": the person's distance to the camera barely changes",
+             "focal": ": the verticals barely converge"}  # fmt: skip
 # A ground point this close to the camera's plane (metres ahead) bounds the per-frame positions.
 MIN_GROUND_DISTANCE = 0.05
 
@@ -84,6 +90,7 @@ class CameraEstimateConfig:
     pixel_sigma: float
     body_offset_sigma_m: float
     prior: dict[str, float]
+    max_posterior_std: dict[str, float]
     init_pitch_deg: list[float]
     bounds: dict[str, list[float]]
 
@@ -94,6 +101,10 @@ class CameraEstimateConfig:
         refuse_unknown_fields(src, data, FIELDS)
         refuse_unknown_fields(f"{src}: prior", data["prior"], PRIOR_FIELDS)
         refuse_unknown_fields(f"{src}: bounds", data["bounds"], BOUND_FIELDS)
+        refuse_unknown_fields(f"{src}: max_posterior_std", data["max_posterior_std"], MAX_STD_FIELDS)
+        missing = [k for k in MAX_STD_FIELDS if not float(data["max_posterior_std"].get(k, 0.0)) > 0.0]
+        if missing:
+            raise MoconError(f"{src}: max_posterior_std needs a positive {', '.join(missing)}")
         for i, level in enumerate(data["levels"]):
             where = f"{src}: levels[{i}]"
             if not isinstance(level, dict):
@@ -116,14 +127,31 @@ class CameraEstimate:
     focal_px: float
     frames: int  # frames that entered the estimate
     rms_px: float  # root mean square level reprojection error
+    # The parameters (PARAM_NAMES) held at their prior means -> their posterior std when held, in the
+    # units of max_std (config max_posterior_std), which it exceeded.
+    held: dict[str, float]
+    max_std: dict[str, float]
 
     def summary(self) -> str:
-        """One line: what was estimated."""
+        """One line: what was estimated, what was held at the prior and why."""
         diag = math.hypot(self.camera.width, self.camera.height)
         fov = math.degrees(2.0 * math.atan(0.5 * diag / self.focal_px))
-        return (f"camera estimated from {self.frames} frames: height {self.height_m:.2f} m, pitch "
-                f"{self.pitch_deg:.1f} deg down, roll {self.roll_deg:.1f} deg, focal {self.focal_px:.0f} px "
-                f"({fov:.0f} deg diagonal), level error {self.rms_px:.1f} px")  # fmt: skip
+        values = {"height": f"height {self.height_m:.2f} m", "pitch": f"pitch {self.pitch_deg:.1f} deg down",
+                  "roll": f"roll {self.roll_deg:.1f} deg",
+                  "focal": f"focal {self.focal_px:.0f} px ({fov:.0f} deg diagonal)"}  # fmt: skip
+        line = f"camera estimated from {self.frames} frames: " + ", ".join(
+            v for k, v in values.items() if k not in self.held
+        )
+        if self.held:
+            reasons = []
+            for name, std in self.held.items():
+                key = MAX_STD_FIELDS[PARAM_NAMES.index(name)]
+                unit = " deg" if key.endswith("_deg") else "% (log)"
+                scale = 1.0 if key.endswith("_deg") else 100.0
+                reasons.append(f"{values[name]} (posterior std {scale * std:.1f}{unit} > "
+                               f"{scale * self.max_std[key]:.1f}{unit}{HELD_HINT.get(name, '')})")  # fmt: skip
+            line += "; not determined by the keypoints, held at the prior: " + ", ".join(reasons)
+        return f"{line}; level error {self.rms_px:.1f} px"
 
 
 def level_heights(body: BodyModel, cfg: CameraEstimateConfig) -> np.ndarray:
@@ -236,22 +264,50 @@ def estimate_camera(
     upper = np.concatenate([[math.log(f0 * bd["focal_scale"][1]), math.radians(bd["pitch_deg"][1]),
                              math.radians(bd["roll_deg"][1]), math.log(bd["height_m"][1])],
                             np.full(4 * T, np.inf)])  # fmt: skip
-    best = None
-    for start in cfg.init_pitch_deg:
-        x0 = np.clip(_initial(pix, ok, z, f0, centre, math.radians(start), cfg), lower + 1e-9, upper - 1e-9)
-        sol = least_squares(residuals, x0, jac_sparsity=sparsity, bounds=(lower, upper), method="trf",
-                            x_scale="jac")  # fmt: skip
-        if best is None or sol.cost < best.cost:
-            best = sol
-    assert best is not None
-    p = best.x
+
+    def solve(fixed: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
+        """The least squares with the camera parameters ``fixed`` (index -> value) held: the parameters
+        and the posterior std of each camera parameter (0 where held)."""
+        free = np.array([i not in fixed for i in range(NUM_CAMERA_PARAMS)] + [True] * (4 * T))
+        full = np.zeros(len(free))
+        for i, v in fixed.items():
+            full[i] = v
+
+        def fun(q: np.ndarray) -> np.ndarray:
+            full[free] = q
+            return residuals(full)
+
+        best = None
+        for start in [fixed[1]] if 1 in fixed else [math.radians(a) for a in cfg.init_pitch_deg]:
+            x0 = _initial(pix, ok, z, f0, centre, start, cfg)
+            x0 = np.clip(x0, lower + 1e-9, upper - 1e-9)
+            sol = least_squares(fun, x0[free], jac_sparsity=sparsity[:, free], bounds=(lower[free], upper[free]),
+                                method="trf", x_scale="jac")  # fmt: skip
+            if best is None or sol.cost < best.cost:
+                best = sol
+        assert best is not None
+        full[free] = best.x
+        H = np.asarray((best.jac.T @ best.jac).todense())
+        k = int(free[:NUM_CAMERA_PARAMS].sum())
+        std = np.zeros(NUM_CAMERA_PARAMS)
+        std[free[:NUM_CAMERA_PARAMS]] = np.sqrt(np.diag(np.linalg.solve(H, np.eye(len(H))[:, :k])[:k]))
+        return full.copy(), std
+
+    # Hold the parameters that the keypoints do not determine at their prior means, solve for the rest.
+    p, std = solve({})
+    std_in_cfg_units = std / np.array([1.0, math.pi / 180.0, math.pi / 180.0, 1.0])  # log, deg, deg, log
+    limit = np.array([cfg.max_posterior_std[name] for name in MAX_STD_FIELDS])
+    held = np.flatnonzero(std_in_cfg_units > limit)
+    if len(held):
+        p, _ = solve({int(i): float(mu[i]) for i in held})
     err = np.linalg.norm(project(p) - pix, axis=-1)[ok]
     f, pitch, roll, h = math.exp(p[0]), p[1], p[2], math.exp(p[3])
     R = camera_rotation(pitch, roll)
     K = np.array([[f, 0.0, centre[0]], [0.0, f, centre[1]], [0.0, 0.0, 1.0]])
     camera = Camera(K=K, R=R, t=-R @ np.array([0.0, 0.0, h]), width=width, height=height)
     return CameraEstimate(camera, h, math.degrees(pitch), math.degrees(roll), f, T,
-                          float(np.sqrt(np.mean(err**2))))  # fmt: skip
+                          float(np.sqrt(np.mean(err**2))),
+                          {PARAM_NAMES[i]: float(std_in_cfg_units[i]) for i in held}, cfg.max_posterior_std)  # fmt: skip
 
 
 def camera_from_detections(track: KeypointTrack, body: BodyModel, out_dir: Path) -> Camera:
