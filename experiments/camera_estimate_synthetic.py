@@ -3,14 +3,14 @@
 Each case is a virtual camera (height, pitch, focal length, distance, azimuth) looking at the walk with
 Gaussian pixel noise and drop-outs; prints the true and estimated height, pitch, roll and focal length
 and which of them the keypoints did not determine (held at the prior).
-``--fit I`` also fits the walk of case I (shipped fit.yaml, ground plane) with the true camera, the
+``--fit I ..`` also fits the walk of cases I .. (shipped fit.yaml, ground plane) with the true camera, the
 estimated one and the old default (level, 1 m up, image-size focal length) and prints MPJPE / PA-MPJPE
 (mm; root-relative joints in each fit's own camera frame, so the gauge of the estimate's world, its
 heading and position on the ground, does not count) and the error of the pelvis position in the camera
 frame (mm, the depth mostly).
 
     python experiments/camera_estimate_synthetic.py --noise 3
-    python experiments/camera_estimate_synthetic.py --noise 3 --fit 3
+    python experiments/camera_estimate_synthetic.py --noise 3 --fit 3 7 8
 """
 
 from __future__ import annotations
@@ -54,7 +54,7 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=3.0, help="pixel noise std")
     ap.add_argument("--dropout", type=float, default=0.05)
     ap.add_argument("--seeds", type=int, default=1)
-    ap.add_argument("--fit", type=int, default=None, help="fit case I with the three cameras")
+    ap.add_argument("--fit", type=int, nargs="*", default=[], help="fit cases I.. with the three cameras")
     args = ap.parse_args()
     torch.set_num_threads(1)
     body = load_body_model("free")
@@ -75,7 +75,7 @@ def main() -> None:
                   f"{est.height_m:.2f} ({100 * e[0]:+5.1f}%) pitch {est.pitch_deg:5.1f} ({e[1]:+5.1f}) roll "
                   f"{est.roll_deg:+5.1f} f {est.focal_px:6.0f} ({100 * e[3]:+5.1f}%) "
                   f"rms {est.rms_px:4.1f} px {est.frames} fr ({dt:.2f} s) held {', '.join(est.held) or '-'}")
-            if args.fit == len(errs) - 1 and seed == 0:
+            if len(errs) - 1 in args.fit and seed == 0:
                 compare_fits(obs, body, est.camera)
     a = np.abs(np.array(errs))
     print(f"max |error|: height {100 * a[:, 0].max():.1f}%, pitch {a[:, 1].max():.1f} deg, roll "

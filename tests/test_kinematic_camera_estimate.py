@@ -5,10 +5,16 @@ import numpy as np
 import pytest
 
 from mocon.cli import main
+from mocon.errors import MoconError
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic import synthetic
 from mocon.kinematic.camera import Camera, fov_focal
-from mocon.kinematic.camera_estimate import ESTIMATED_CAMERA_FILE, camera_from_detections, estimate_camera
+from mocon.kinematic.camera_estimate import (
+    ESTIMATED_CAMERA_FILE,
+    CameraEstimateConfig,
+    camera_from_detections,
+    estimate_camera,
+)
 from mocon.kinematic.camera_files import load_camera
 from test_kinematic_helpers import body_model
 
@@ -33,17 +39,23 @@ def _view(walk, body, h, pitch, focal_scale, distance, azimuth, seed=0):
 
 
 # (camera height m, pitch deg down, focal / image-size guess, distance m, azimuth deg): walks that come
-# nearer or go away (a walk across the view at one distance leaves the height to the prior).
-CASES = [(0.8, 0.0, 1.0, 4.0, -60.0), (1.5, 10.0, 1.0, 4.0, -45.0), (2.0, 20.0, 0.8, 3.3, -60.0)]
+# nearer or go away, and whether the focal length is determined (else held at the image-size guess).
+CASES = [(0.8, 0.0, 1.0, 4.0, -60.0, False), (1.5, 10.0, 1.0, 4.0, -45.0, False),
+         (2.0, 20.0, 0.8, 3.3, -60.0, True)]  # fmt: skip
+# Walks across the view at one distance: the height is not determined (the standard test camera's
+# 1.2 m level, and 1.5 m / 10 deg down).
+ACROSS = [(1.2, 0.0, 1.0, 4.5, -90.0), (1.5, 10.0, 1.0, 4.0, -90.0)]
 
 
 @pytest.mark.parametrize("case", CASES)
 def test_estimate_recovers_a_virtual_camera(walk, body, case):
     """3 px noise, 5% drop-outs. Measured (experiments/camera_estimate_synthetic.py, seed 0): height
-    +4.5 / -4.1 / -9.3 %, pitch +0.4 / +0.2 / -1.3 deg, focal -13 / -14 / -13 %."""
-    h, pitch, fs, dist, az = case
-    obs = _view(walk, body, *case)
+    +3.8 / -3.7 / -9.3 %, pitch +0.3 / -1.1 / -1.3 deg, focal held / held / -13 %."""
+    *view, focal_free = case
+    h, pitch, fs, dist, az = view
+    obs = _view(walk, body, *view)
     est = estimate_camera(obs.keypoints, obs.camera.width, obs.camera.height, body)
+    assert list(est.held) == ([] if focal_free else ["focal"]), est.summary()
     assert abs(est.height_m / h - 1.0) < 0.15, est.summary()
     assert abs(est.pitch_deg - pitch) < 4.0, est.summary()
     assert abs(est.focal_px / (fs * F0) - 1.0) < 0.15, est.summary()
@@ -52,6 +64,34 @@ def test_estimate_recovers_a_virtual_camera(walk, body, case):
     assert est.camera.center == pytest.approx([0.0, 0.0, est.height_m])
     assert est.camera.focal == pytest.approx(est.focal_px)
     assert (est.camera.depth(np.array([[0.0, 4.0, 0.0]])) > 0).all()
+
+
+@pytest.mark.parametrize("case", ACROSS)
+def test_walk_across_the_view_holds_height_and_focal_at_the_prior(walk, body, case):
+    """The height's posterior std (measured 15%) exceeds the 10% bound: the height is the prior's 1.4 m
+    (it was +46% / +43% left free), the focal length the image-size guess (+0% / +13%), the pitch the
+    one that puts the feet on the ground from there (measured +2.3 / -1.7 deg)."""
+    h, pitch, *_ = case
+    obs = _view(walk, body, *case)
+    est = estimate_camera(obs.keypoints, obs.camera.width, obs.camera.height, body)
+    cfg = CameraEstimateConfig.default()
+    assert sorted(est.held) == ["focal", "height"], est.summary()
+    assert all(std > cfg.max_posterior_std[key] for std, key in zip(
+        (est.held["focal"], est.held["height"]), ("focal_log", "height_log"), strict=True))  # fmt: skip
+    assert est.height_m == pytest.approx(cfg.prior["height_m"])
+    assert est.focal_px == pytest.approx(F0)
+    assert abs(est.pitch_deg - pitch) < 4.0, est.summary()
+    assert abs(est.roll_deg) < 3.0, est.summary()
+    line = est.summary()
+    estimated, held = line.split("; not determined by the keypoints, held at the prior: ")
+    assert "pitch" in estimated and "roll" in estimated and "height" not in estimated, line
+    assert "height 1.40 m (posterior std " in held and "focal 1469 px = 53 deg diagonal (posterior std" in held
+    assert "% (log) > 10.0% (log): the person's distance to the camera barely changes)" in held, line
+
+
+def test_posterior_std_bounds_must_be_positive():
+    with pytest.raises(MoconError, match="max_posterior_std needs a positive height_log"):
+        CameraEstimateConfig.default(max_posterior_std={"focal_log": 0.1, "pitch_deg": 5.0, "roll_deg": 2.0})
 
 
 def test_estimated_camera_file_round_trips_and_too_few_frames_fall_back(walk, body, tmp_path, capsys):

@@ -30,6 +30,19 @@ convergence of the verticals: pitched, they meet at the row ``c_y + f / tan thet
 ``(v_vp - c_y)(c_y - v_0) = f^2``; for a level camera the image of any stack is unchanged by scaling
 ``f`` and every ``g_t`` together, so ``f`` stays at its prior (the image-size guess).
 
+What is kept. The Gauss-Newton posterior covariance of the camera parameters at the solution,
+``Sigma = [(J^T J)^-1]_qq`` (``J`` the Jacobian of all residuals, the priors' included, so the ground
+points are marginalised; the Schur complement of their block), tells which of them the data determine:
+a parameter whose posterior std ``sqrt(Sigma_jj)`` exceeds its bound (config ``max_posterior_std``) is
+held at its prior mean and the others are solved again with it held. On a walk across the view at one
+distance the std of ``log h`` is 0.15-0.25 (0.03-0.09 when the distance changes), so the height stays
+at the prior's 1.4 m and the pitch is the one that puts the feet on the ground from there; ``f`` is
+rarely determined better than its prior (std 0.08-0.2 against 0.2) and is then held at the image-size
+guess. Left free, such an ``f`` came out 13% low where the guess was right: the metric prior on the
+body offsets ``delta_t`` pulls the horizontal scale of the scene, and with it ``f``, down (measured:
+-13.5% at ``body_offset_sigma_m`` 0.1, -0.3% at 1.0 for a 1.5 m / 10 deg camera).
+:attr:`CameraEstimate.summary` names what was held and why.
+
 Too few usable frames (:class:`NoCameraEstimate`, naming why) fall back to
 :meth:`Camera.default_for_image` with a warning (:func:`camera_from_detections`).
 """
@@ -138,7 +151,7 @@ class CameraEstimate:
         fov = math.degrees(2.0 * math.atan(0.5 * diag / self.focal_px))
         values = {"height": f"height {self.height_m:.2f} m", "pitch": f"pitch {self.pitch_deg:.1f} deg down",
                   "roll": f"roll {self.roll_deg:.1f} deg",
-                  "focal": f"focal {self.focal_px:.0f} px ({fov:.0f} deg diagonal)"}  # fmt: skip
+                  "focal": f"focal {self.focal_px:.0f} px = {fov:.0f} deg diagonal"}  # fmt: skip
         line = f"camera estimated from {self.frames} frames: " + ", ".join(
             v for k, v in values.items() if k not in self.held
         )
@@ -148,8 +161,9 @@ class CameraEstimate:
                 key = MAX_STD_FIELDS[PARAM_NAMES.index(name)]
                 unit = " deg" if key.endswith("_deg") else "% (log)"
                 scale = 1.0 if key.endswith("_deg") else 100.0
-                reasons.append(f"{values[name]} (posterior std {scale * std:.1f}{unit} > "
-                               f"{scale * self.max_std[key]:.1f}{unit}{HELD_HINT.get(name, '')})")  # fmt: skip
+                bound = scale * self.max_std[key]
+                reasons.append(f"{values[name]} (posterior std {scale * std:.1f}{unit} > {bound:.1f}{unit}"
+                               f"{HELD_HINT.get(name, '')})")  # fmt: skip
             line += "; not determined by the keypoints, held at the prior: " + ", ".join(reasons)
         return f"{line}; level error {self.rms_px:.1f} px"
 
@@ -281,8 +295,8 @@ def estimate_camera(
         for start in [fixed[1]] if 1 in fixed else [math.radians(a) for a in cfg.init_pitch_deg]:
             x0 = _initial(pix, ok, z, f0, centre, start, cfg)
             x0 = np.clip(x0, lower + 1e-9, upper - 1e-9)
-            sol = least_squares(fun, x0[free], jac_sparsity=sparsity[:, free], bounds=(lower[free], upper[free]),
-                                method="trf", x_scale="jac")  # fmt: skip
+            sol = least_squares(fun, x0[free], jac_sparsity=sparsity[:, free],
+                                bounds=(lower[free], upper[free]), method="trf", x_scale="jac")  # fmt: skip
             if best is None or sol.cost < best.cost:
                 best = sol
         assert best is not None
@@ -305,9 +319,9 @@ def estimate_camera(
     R = camera_rotation(pitch, roll)
     K = np.array([[f, 0.0, centre[0]], [0.0, f, centre[1]], [0.0, 0.0, 1.0]])
     camera = Camera(K=K, R=R, t=-R @ np.array([0.0, 0.0, h]), width=width, height=height)
+    why = {PARAM_NAMES[i]: float(std_in_cfg_units[i]) for i in held}
     return CameraEstimate(camera, h, math.degrees(pitch), math.degrees(roll), f, T,
-                          float(np.sqrt(np.mean(err**2))),
-                          {PARAM_NAMES[i]: float(std_in_cfg_units[i]) for i in held}, cfg.max_posterior_std)  # fmt: skip
+                          float(np.sqrt(np.mean(err**2))), why, cfg.max_posterior_std)  # fmt: skip
 
 
 def camera_from_detections(track: KeypointTrack, body: BodyModel, out_dir: Path) -> Camera:
