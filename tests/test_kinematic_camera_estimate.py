@@ -85,7 +85,8 @@ def test_walk_across_the_view_holds_height_and_focal_at_the_prior(walk, body, ca
     line = est.summary()
     estimated, held = line.split("; not determined by the keypoints, held at the prior: ")
     assert "pitch" in estimated and "roll" in estimated and "height" not in estimated, line
-    assert "height 1.40 m (posterior std " in held and "focal 1469 px = 53 deg diagonal (posterior std" in held
+    assert "height 1.40 m (posterior std " in held, line
+    assert "focal 1469 px = 53 deg diagonal (posterior std " in held, line
     assert "% (log) > 10.0% (log): the person's distance to the camera barely changes)" in held, line
 
 
