@@ -3,8 +3,10 @@
     python bench/fidelity.py [--clips walk run jump kick punch dance_a spinkick cartwheel]
         [--samplers uniform gaussian cmaes] [--trials 10] [-n 1000 -k 20] [--threads 2] [--seed 0]
         [--sampler cmaes]
+    python bench/fidelity.py --clips out/real_motion/*.npz --frames 90   # real captures, see below
 
-Each clip (DeepMimic, retargeted onto FreeBody, prepared as the tracker prepares a reference: 30 Hz,
+Each clip (DeepMimic, retargeted onto FreeBody, or a FreeBody motion file ``.npz`` such as the real
+captures ``scripts/fetch_real_motion.py`` writes; prepared as the tracker prepares a reference: 30 Hz,
 stance grounding) is tracked ``--trials`` times per sampler with seeds seed, seed+1, ... Per clip and
 sampler: success over the trials; over the successful trials (all trials when none succeeded) the mean
 root-relative MPJPE against the clip (mm), e_S (mm/frame), foot skating (share of contact frame pairs
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +31,7 @@ from mocon.control.samplers import default_sampler, make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.eval import metrics
 from mocon.formats.deepmimic import load_deepmimic
+from mocon.motion import Motion
 
 CLIPS = ("walk", "run", "jump", "kick", "punch", "dance_a", "spinkick", "cartwheel")
 
@@ -36,7 +40,7 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
                frames: int = 0) -> dict[str, float]:  # fmt: skip
     """The table row of one clip and sampler (see the module docstring)."""
     body = dyn.body
-    ref = load_deepmimic(clip, fps=30, body=body)
+    ref = Motion.load(clip) if clip.endswith(".npz") else load_deepmimic(clip, fps=30, body=body)
     if frames:
         ref = ref.slice(0, frames)
     st = TrackSettings.from_config(num_samples=n, num_saved=k)
@@ -99,8 +103,9 @@ def main() -> None:
                     flush=True,
                 )
                 if name == headline:
-                    pairs += [f"{clip}_success={r['success']:.2f}", f"{clip}_mpjpe={r['mpjpe']:.1f}",
-                              f"{clip}_es={r['e_s']:.2f}", f"{clip}_skate={r['skate']:.2f}"]  # fmt: skip
+                    tag = Path(clip).stem
+                    pairs += [f"{tag}_success={r['success']:.2f}", f"{tag}_mpjpe={r['mpjpe']:.1f}",
+                              f"{tag}_es={r['e_s']:.2f}", f"{tag}_skate={r['skate']:.2f}"]  # fmt: skip
     finally:
         dyn.close()
     print(" ".join(pairs) if pairs else f"sampler={headline} (not among --samplers)")

@@ -18,7 +18,7 @@ def data_dir(tmp_path_factory):
     ds["cmaes"]["generations"] = 2
     ds["shard_size"] = 12
     out = tmp_path_factory.mktemp("prior_data")
-    write_dataset(["walk", "run"], out, pairs=24, seed=0, workers=1, settings=ds, progress=False)
+    write_dataset(["walk", "run"], out, pairs=24, seed=0, settings=ds, progress=False)
     return out
 
 
