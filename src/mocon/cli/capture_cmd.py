@@ -81,13 +81,16 @@ def capture(
 def demo(
     out: Annotated[Path, typer.Option("-o", "--out", help="Output folder (a rerun resumes).")] = DEMO_OUT,
     clip: Annotated[str, typer.Option(help="DeepMimic clip observed by the virtual camera.")] = "walk",
-    sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
+    sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 2,
     seed: Seed = 0, threads: Threads = 2, no_render: NoRender = False, quiet: Quiet = False,
 ) -> None:  # fmt: skip
     """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end.
 
     The demo tracks with the default sampler of ``control.yaml`` (``default_sampler``); ``--sampler
-    prior`` runs the paper's method with the shipped prior (trained for an earlier tracker).
+    prior`` runs the paper's method with the shipped prior (trained for an earlier tracker). It runs
+    two trials (seeds 0 and 1) and keeps the best successful one: at N=1000, K=20 one trial in three
+    falls before the end of this fitted walk (seeds 0 / 1 / 2: frame 23 of 39 / done / done), and
+    ``success_rate`` reports both.
     """
     from mocon.pipeline.demo import demo as run
 
