@@ -11,8 +11,8 @@ stance grounding) is tracked ``--trials`` times per sampler with seeds seed, see
 sampler: success over the trials; over the successful trials (all trials when none succeeded) the mean
 root-relative MPJPE against the clip (mm), e_S (mm/frame), foot skating (share of contact frame pairs
 sliding faster than 0.1 m/s) beside the clip's own, ground penetration (mean depth of the lowest
-foot-box point below the floor, mm), seconds per
-frame and restarts per trial. Timings are per sampler on the same machine in the same run; compare
+foot-box point below the floor, mm), seconds per frame and restarts per trial; frames: the mean over
+the trials of the frames reached. Timings are per sampler on the same machine in the same run; compare
 them as ratios. The last line has the ``name=value`` pairs of ``--sampler`` (the default sampler of
 ``config/control.yaml`` when not given): ``walk_mpjpe=... walk_success=...``.
 """
@@ -89,7 +89,8 @@ def main() -> None:
     a = ap.parse_args()
     headline = a.sampler or default_sampler()
     print(f"setting: N={a.n} K={a.k} trials={a.trials} threads={a.threads} seed={a.seed}", flush=True)
-    print("clip | sampler | success | MPJPE mm | e_S mm | skating (clip) | pen mm | s/frame | restarts")
+    print("clip | sampler | success | frames | MPJPE mm | e_S mm | skating (clip) | pen mm | s/frame "
+          "| restarts")
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
     pairs = []
     try:
@@ -97,7 +98,8 @@ def main() -> None:
             for name in a.samplers:
                 r = track_clip(dyn, clip, name, a.trials, a.n, a.k, a.seed, a.frames)
                 print(
-                    f"{clip} | {name} | {r['success'] * a.trials:.0f}/{a.trials} | {r['mpjpe']:.1f} | "
+                    f"{clip} | {name} | {r['success'] * a.trials:.0f}/{a.trials} | "
+                    f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | "
                     f"{r['e_s']:.2f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['pen']:.1f} | "
                     f"{r['s_per_frame']:.2f} | {r['restarts']:.1f}",
                     flush=True,
