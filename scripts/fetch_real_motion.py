@@ -17,7 +17,8 @@ Sources (licences read from the packages themselves):
 
 Conversion: a BVH is read by :func:`mocon.formats.bvh.read_bvh`, scaled so that its rest leg (hip, knee,
 ankle) is FreeBody's (as :func:`mocon.formats.deepmimic.load_deepmimic` does; the CMU files have no
-stated unit), retargeted onto FreeBody's rest skeleton, resampled and set on the ground
+stated unit), retargeted onto FreeBody's rest skeleton, stripped of a leading T-pose frame (the CMU
+files open with one), resampled and set on the ground
 (:func:`mocon.kinematic.synthetic.place_on_ground`). A positions-only capture is resampled (linear
 interpolation) and fitted with FreeBody poses and shape (:mod:`mocon.kinematic.position_fit`); its
 mean joint error is recorded. Joints are matched to SMPL joints by name
@@ -127,12 +128,22 @@ def leg_length(rest: np.ndarray) -> float:
     return float(np.linalg.norm(b - a) + np.linalg.norm(c - b))
 
 
+def without_rest_frame(motion: Motion, max_step: float = 0.5) -> Motion:
+    """``motion`` without a leading calibration pose: the CMU BVHs in the cgspeed conversion open with a
+    T-pose frame, 1.4-2.1 rad from the next on some joint, where the capture itself moves < 0.04 rad a
+    frame at 120 Hz (a tracker or a velocity estimate would take that jump as a motion)."""
+    while motion.num_frames > 2 and np.abs(motion.poses[1] - motion.poses[0]).max() > max_step:
+        motion = motion.slice(1)
+    return motion
+
+
 def convert_bvh(path: Path, body: BodyModel, fps: float) -> Motion:
-    """A BVH on FreeBody's rest skeleton, leg-length scaled, at ``fps``, on the ground (module docstring)."""
+    """A BVH on FreeBody's rest skeleton, leg-length scaled, without a leading rest frame, at ``fps``, on
+    the ground (module docstring)."""
     _, own = read_bvh(path)
     free_rest = body.rest_joints(body.zero_shape()).detach().numpy()
     motion, _ = read_bvh(path, rest=free_rest, scale=leg_length(free_rest) / leg_length(own))
-    return place_on_ground(motion.resample(fps), body)
+    return place_on_ground(without_rest_frame(motion).resample(fps), body)
 
 
 def joint_names(source: str) -> list[str]:

@@ -56,6 +56,19 @@ def test_bvh_in_centimetres_at_120_hz_becomes_a_grounded_freebody_motion(tmp_pat
     assert 1.2 < stature < 1.8  # metres, FreeBody-sized: the centimetres and the 1.1 are scaled away
 
 
+def test_a_leading_t_pose_frame_is_dropped(tmp_path, body):
+    """The CMU BVHs open with a calibration T-pose; the conversion starts at the capture's first frame."""
+    clip = load_deepmimic("walk", fps=120.0).slice(0, 25)
+    clip.poses[0] = 0.0  # the rest (T) pose, ~1 rad from the walk's first frame
+    path = tmp_path / "walk_tpose.bvh"
+    write_bvh(path, clip, _rest(body))
+    motion = fetch.without_rest_frame(fetch.read_bvh(path)[0])
+    assert motion.num_frames == 24
+    np.testing.assert_allclose(motion.poses[0], fetch.read_bvh(path)[0].poses[1], atol=1e-9)
+    kept = fetch.read_bvh(tmp_path / "walk_tpose.bvh")[0].slice(1)
+    assert fetch.without_rest_frame(kept).num_frames == 24  # a capture without one is left whole
+
+
 def test_positions_only_capture_is_fitted_with_a_small_joint_error(body):
     truth = load_deepmimic("walk", fps=120.0, body=body).slice(0, 9)  # the capture at 120 Hz
     joints = synthetic.pose(truth, body).joints.numpy()
