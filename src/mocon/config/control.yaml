@@ -76,7 +76,10 @@ weights:
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").
-default_sampler: uniform  # `mocon track`, `capture`, `demo` (N=1000, K=20, walk: uniform 32.7 mm, Gaussian 46.1, CMA-ES 51.3 at 8x the time)
+# `mocon track`, `capture`, `demo`. Walk, N=1000, K=20, 1 trial, these weights and ramped targets
+# (bench/fidelity.py): uniform 39/39 frames 24.9 mm, e_S 7.6, 0.27 s/frame; Gaussian 39/39 37.4 mm,
+# 0.32 s; CMA-ES (30 generations) fell at frame 36 at 69.3 mm, 2.7 s/frame.
+default_sampler: uniform
 samplers:
   # Per-joint half widths w (rad, joint axes x y z; symmetric about zero, 0 = not sampled) of the
   # sampling distributions. Legs and upper back after the public SamCon implementation by a co-author
