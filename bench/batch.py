@@ -5,7 +5,8 @@ captured by :func:`mocon.pipeline.batch.capture_batch` three times in one run, e
 serially in this process, on ``--workers`` local processes and as Ray tasks on a local Ray instance of
 ``--workers`` CPUs. Each job computes on 1 thread, so 2 workers can use 2 cores; the parallel timings
 include starting the workers (imports), the Ray timing not Ray's own start. The results are checked
-to be the same files in the three modes.
+to be the same files in the three modes. The serial seconds of each input bound the speed-up any
+scheduler can reach on an uneven batch (printed as ``speedup_bound``).
 
     python bench/batch.py [--frames 30] [-n 200] [-k 10] [--workers 2]
 Last line: name=value pairs.
@@ -42,13 +43,25 @@ def _inputs(folder: Path, frames: int) -> list[Path]:
     return paths
 
 
-def _timed(inputs: list[Path], out: Path, opts: CaptureOptions, where: Where) -> float:
+def _timed(inputs: list[Path], out: Path, opts: CaptureOptions, where: Where) -> tuple[float, list[float]]:
+    """Wall seconds of the batch and each input's own seconds (its summary row)."""
     t0 = time.perf_counter()
     res = capture_batch(inputs, out, opts, where)
     seconds = time.perf_counter() - t0
     if res.failed:
         raise SystemExit(f"{out}: {[(r['name'], r['error']) for r in res.failed]}")
-    return seconds
+    return seconds, [float(r["seconds"]) for r in res.rows]
+
+
+def best_makespan(jobs: list[float], workers: int) -> float:
+    """The shortest wall time of ``jobs`` (seconds) on ``workers`` without overhead (exhaustive over
+    assignments: the bound an uneven batch puts on any scheduler's speed-up)."""
+    import itertools
+
+    return min(
+        max(sum(j for j, w in zip(jobs, assign, strict=True) if w == k) for k in range(workers))
+        for assign in itertools.product(range(workers), repeat=len(jobs))
+    )
 
 
 def main() -> None:
@@ -65,10 +78,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="mocon-bench-batch-") as tmp:
         root = Path(tmp)
         inputs = _inputs(root, a.frames)
-        serial = _timed(inputs, root / "serial", opts, Where())
-        local = _timed(inputs, root / "local", opts, Where(workers=a.workers))
+        serial, jobs = _timed(inputs, root / "serial", opts, Where())
+        local, _ = _timed(inputs, root / "local", opts, Where(workers=a.workers))
         ray.init(num_cpus=a.workers, include_dashboard=False, log_to_driver=False)
-        on_ray = _timed(inputs, root / "ray", opts, Where(ray="auto"))
+        on_ray, _ = _timed(inputs, root / "ray", opts, Where(ray="auto"))
         ray.shutdown()
         for p in inputs:
             want = Motion.load(root / "serial" / p.stem / "physical.npz").poses
@@ -79,9 +92,12 @@ def main() -> None:
     print(f"{len(inputs)} inputs x {a.frames} frames, N={a.n} K={a.k}: serial {serial:.1f} s, "
           f"{a.workers} local workers {local:.1f} s ({serial / local:.2f}x), "
           f"Ray on {a.workers} CPUs {on_ray:.1f} s ({serial / on_ray:.2f}x); same results")  # fmt: skip
+    bound = serial / best_makespan(jobs, a.workers)
+    per = ", ".join(f"{p.stem} {j:.1f}" for p, j in zip(inputs, jobs, strict=True))
+    print(f"serial seconds per input: {per}; their best split on {a.workers} workers allows {bound:.2f}x")
     print(f"inputs={len(inputs)} frames={a.frames} workers={a.workers} serial_s={serial:.2f} "
           f"local_s={local:.2f} ray_s={on_ray:.2f} speedup_local={serial / local:.2f} "
-          f"speedup_ray={serial / on_ray:.2f}")
+          f"speedup_ray={serial / on_ray:.2f} speedup_bound={bound:.2f}")
 
 
 if __name__ == "__main__":
