@@ -78,6 +78,19 @@ def place_on_ground(
     return dc_replace(motion, trans=trans)
 
 
+def _orbit_eye(
+    joints: np.ndarray, distance: float, azimuth_deg: float, height: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mean pelvis, camera position ``distance`` metres from it horizontally in the direction
+    ``azimuth_deg`` at ``height``, that horizontal unit direction) of (T, 24, 3) ``joints``."""
+    centre = np.asarray(joints, dtype=np.float64)[:, 0].mean(axis=0)
+    a = np.radians(azimuth_deg)
+    direction = np.array([np.cos(a), np.sin(a), 0.0])
+    eye = centre + distance * direction
+    eye[2] = height
+    return centre, eye, direction
+
+
 def orbit_camera(
     joints: np.ndarray,
     distance: float = 4.5,
@@ -88,10 +101,7 @@ def orbit_camera(
 ) -> Camera:
     """A virtual camera ``distance`` metres from the motion's mean pelvis (horizontally), at ``height``,
     looking at it; ``azimuth_deg`` is the camera's direction from the centre (-90: on the -Y side)."""
-    centre = np.asarray(joints, dtype=np.float64)[:, 0].mean(axis=0)
-    a = np.radians(azimuth_deg)
-    eye = centre + distance * np.array([np.cos(a), np.sin(a), 0.0])
-    eye[2] = height
+    centre, eye, _ = _orbit_eye(joints, distance, azimuth_deg, height)
     target = centre.copy()
     target[2] = 0.5 * (centre[2] + height)
     return Camera.look_at(eye, target, width=width, height=height_px)
@@ -110,12 +120,9 @@ def pitched_camera(
     """A virtual camera ``distance`` metres from the motion's mean pelvis (horizontally, in the direction
     ``azimuth_deg`` as in :func:`orbit_camera`), at ``height``, heading towards it and pitched down by
     ``pitch_deg``; ``focal`` in pixels (default: the image-size guess of :mod:`mocon.kinematic.camera`)."""
-    centre = np.asarray(joints, dtype=np.float64)[:, 0].mean(axis=0)
-    a, p = np.radians(azimuth_deg), np.radians(pitch_deg)
-    eye = centre + distance * np.array([np.cos(a), np.sin(a), 0.0])
-    eye[2] = height
-    heading = -np.array([np.cos(a), np.sin(a), 0.0])
-    target = eye + np.cos(p) * heading - np.array([0.0, 0.0, np.sin(p)])
+    _, eye, direction = _orbit_eye(joints, distance, azimuth_deg, height)
+    p = np.radians(pitch_deg)
+    target = eye - np.cos(p) * direction - np.array([0.0, 0.0, np.sin(p)])
     half_diag = 0.5 * np.hypot(width, height_px)
     fov = DEFAULT_DIAGONAL_FOV_DEG if focal is None else 2.0 * np.degrees(np.arctan(half_diag / focal))
     return Camera.look_at(eye, target, width=width, height=height_px, fov_deg=float(fov))
