@@ -15,14 +15,17 @@ Sources (licences read from the packages themselves):
   examples take every 4th frame as 30 fps), joint names ``MOCAP_DEMO_JOINTS`` in
   ``config_types/data_type.py``; Apache-2.0 (the wheel's metadata; the demo data ships in the wheel).
 
-Conversion: a BVH is read by :func:`mocon.formats.bvh.read_bvh`, scaled so that its rest leg (hip, knee,
-ankle) is FreeBody's (as :func:`mocon.formats.deepmimic.load_deepmimic` does; the CMU files have no
-stated unit), retargeted onto FreeBody's rest skeleton, stripped of a leading T-pose frame (the CMU
-files open with one), resampled and set on the ground
-(:func:`mocon.kinematic.synthetic.place_on_ground`). A positions-only capture is resampled (linear
-interpolation) and fitted with FreeBody poses and shape (:mod:`mocon.kinematic.position_fit`); its
-mean joint error is recorded. Joints are matched to SMPL joints by name
-(:func:`mocon.formats.bvh.smpl_joint_name`).
+Conversion: a BVH's joint positions (its own skeleton, :func:`mocon.formats.bvh.bvh_joint_positions`),
+scaled so that its rest leg (hip, knee, ankle) is FreeBody's (the CMU files have no stated unit) and
+stripped of a leading T-pose frame (the CMU files open with one), are fitted with FreeBody poses and
+shape like a positions-only capture, then set on the ground
+(:func:`mocon.kinematic.synthetic.place_on_ground`). (Retargeting the rotations,
+:func:`mocon.formats.bvh.read_bvh`, tilted the CMU pelvis ~50 deg, its hip offsets pointing down and
+forward, with the lower spine bent back to compensate: spine joints ~10 cm off the capture's.) A
+positions-only capture is resampled (linear interpolation) and fitted with FreeBody poses and shape
+(:mod:`mocon.kinematic.position_fit`); its mean joint error is recorded. Joints are matched to SMPL
+joints by name (:func:`mocon.formats.bvh.smpl_joint_names`: Boxing_Toes's ``LeftShoulder`` after
+``LeftCollar`` is the upper arm).
 
 Output: ``OUT/<source>_<name>.npz`` (AMASS-style npz, :class:`mocon.motion.Motion`; FreeBody, ``--fps``),
 ``OUT/sources.json`` (per motion: origin, licence, frames, fps, archive sha256, joint error of a pose
@@ -52,7 +55,7 @@ from mocon.body.model import BodyModel
 from mocon.body.skeleton import JOINT_INDEX
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
-from mocon.formats.bvh import read_bvh, smpl_joint_name
+from mocon.formats.bvh import bvh_joint_positions, read_bvh, smpl_joint_names
 from mocon.kinematic.position_fit import PositionFitConfig, fit_positions, smpl_targets
 from mocon.kinematic.synthetic import place_on_ground
 from mocon.motion import Motion
@@ -137,13 +140,15 @@ def without_rest_frame(motion: Motion, max_step: float = 0.5) -> Motion:
     return motion
 
 
-def convert_bvh(path: Path, body: BodyModel, fps: float) -> Motion:
-    """A BVH on FreeBody's rest skeleton, leg-length scaled, without a leading rest frame, at ``fps``, on
-    the ground (module docstring)."""
-    _, own = read_bvh(path)
+def convert_bvh(path: Path, body: BodyModel, fps: float) -> tuple[Motion, float]:
+    """A BVH as a FreeBody motion fitted to the capture's joint positions (leg-length scaled, without a
+    leading rest frame, at ``fps``, on the ground; module docstring) and its mean joint error (metres)."""
+    first, own = read_bvh(path)
+    skip = first.num_frames - without_rest_frame(first).num_frames
     free_rest = body.rest_joints(body.zero_shape()).detach().numpy()
-    motion, _ = read_bvh(path, rest=free_rest, scale=leg_length(free_rest) / leg_length(own))
-    return place_on_ground(without_rest_frame(motion).resample(fps), body)
+    names, points, src_fps = bvh_joint_positions(path, scale=leg_length(free_rest) / leg_length(own))
+    motion, err = convert_positions(points[skip:], names, body, src_fps, fps, str(path))
+    return place_on_ground(motion, body), err
 
 
 def joint_names(source: str) -> list[str]:
@@ -179,7 +184,7 @@ def convert_positions(
     """(T, K, 3) Z-up metre joint positions of named joints -> FreeBody motion at ``fps`` and its mean
     joint error (metres)."""
     pts = resample_positions(np.asarray(points, dtype=np.float64), src_fps, fps)
-    targets = smpl_targets(pts, [smpl_joint_name(n) for n in names])
+    targets = smpl_targets(pts, smpl_joint_names(names))
     res = fit_positions(targets, body, fps, config=config, source=source)
     return res.motion, float(res.joint_error.mean())
 
@@ -192,12 +197,14 @@ def convert_deb(deb: Path, cache: Path, out: Path, body: BodyModel, fps: float) 
         shutil.copy(unpacked / rel, out / "licences" / f"{DEB_PACKAGE}_{Path(rel).name}")
     done = []
     for name, licence in DEB_BVHS.items():
-        motion = convert_bvh(unpacked / DEB_BVH_DIR / name, body, fps)
+        motion, err = convert_bvh(unpacked / DEB_BVH_DIR / name, body, fps)
         motion = replace(motion, source=f"{deb.name}:{DEB_BVH_DIR}/{name}")
         file = f"assimp_{Path(name).stem}.npz"
         motion.save(out / file)
-        done.append(Converted(file, motion.source, licence, motion.num_frames, motion.fps, _sha256(deb)))
-        print(f"{file}: {motion.num_frames} frames from {name}", flush=True)
+        done.append(Converted(file, motion.source, licence, motion.num_frames, motion.fps, _sha256(deb),
+                              round(1000 * err, 1)))  # fmt: skip
+        print(f"{file}: {motion.num_frames} frames from {name}, pose fit joint error {1000 * err:.1f} mm",
+              flush=True)  # fmt: skip
     return done
 
 

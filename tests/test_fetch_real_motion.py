@@ -47,8 +47,9 @@ def test_bvh_in_centimetres_at_120_hz_becomes_a_grounded_freebody_motion(tmp_pat
     clip = load_deepmimic("walk", fps=120.0).slice(0, 24)
     path = tmp_path / "walk_cm.bvh"
     write_bvh(path, clip, _rest(body) * 1.1, scale=100.0)  # a taller person, in centimetres
-    motion = fetch.convert_bvh(path, body, 30.0)
+    motion, err = fetch.convert_bvh(path, body, 30.0)
     assert motion.fps == 30.0 and motion.num_frames == 6
+    assert err < 0.01, err  # the file's joints, fitted: FreeBody's own skeleton scaled, so nearly exact
     out = synthetic.pose(motion, body)
     sole = foot_points(body, out, torch.as_tensor(motion.shape), FitConfig.default()).numpy()
     assert abs(sole[..., 2].min()) < 1e-6  # on the ground

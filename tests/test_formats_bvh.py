@@ -56,6 +56,10 @@ def test_round_trip_joint_positions(tmp_path, order, up):
     if up == "y":
         world = world @ Y_UP_TO_Z_UP.T
     np.testing.assert_allclose(world, _fk(m, rest), atol=2e-5)
+    names, positions, fps = bvh.bvh_joint_positions(path, up=up)  # the file's joints, not retargeted
+    assert sorted(names) == sorted(JOINT_NAMES) and fps == pytest.approx(25.0)
+    in_smpl_order = positions[:, [names.index(n) for n in JOINT_NAMES]]
+    np.testing.assert_allclose(in_smpl_order, _fk(m, rest), atol=2e-5)
 
 
 def test_y_up_file_stands_upright(tmp_path):
@@ -95,6 +99,27 @@ def test_mocap_names_map_onto_smpl(tmp_path):
     np.testing.assert_allclose(_fk(back, rest_back)[:, mapped], _fk(m, rest)[:, mapped], atol=1e-5)
     # the hand tips (LeftHandIndex1) have no SMPL name: those joints sit on the wrists
     np.testing.assert_allclose(rest_back[JOINT_INDEX["left_hand"]], rest_back[JOINT_INDEX["left_wrist"]])
+
+
+def test_collar_and_shoulder_names_of_either_convention():
+    cmu = ["Hips", "LeftShoulder", "LeftArm", "LeftForeArm", "Root"]  # Mixamo / CMU: Shoulder = clavicle
+    assert bvh.smpl_joint_names(cmu) == ["pelvis", "left_collar", "left_shoulder", "left_elbow", None]
+    biovision = ["Hips", "LeftCollar", "LeftShoulder", "LeftElbow", "LeftWrist"]  # Shoulder = upper arm
+    assert bvh.smpl_joint_names(biovision) == ["pelvis", "left_collar", "left_shoulder", "left_elbow",
+                                               "left_wrist"]  # fmt: skip
+
+
+def test_biovision_upper_arm_is_driven(tmp_path):
+    m, rest = _motion(), deepmimic.rest_joints()
+    path = tmp_path / "biovision.bvh"
+    bvh.write_bvh(path, m, rest)
+    text = path.read_text()
+    for smpl, name in (("left_collar", "LeftCollar"), ("left_shoulder", "LeftShoulder")):
+        text = re.sub(rf"\bJOINT {smpl}\n", f"JOINT {name}\n", text)
+    path.write_text(text)
+    back, rest_back = bvh.read_bvh(path)
+    elbow = JOINT_INDEX["left_elbow"]  # placed by the upper arm's rotation (left as the collar's before)
+    np.testing.assert_allclose(_fk(back, rest_back)[:, elbow], _fk(m, rest)[:, elbow], atol=1e-5)
 
 
 def test_rest_facing_other_way_is_turned_to_smpl_frame(tmp_path):

@@ -1,5 +1,7 @@
 """SMPL-tree poses fitted to 3D joint positions: a known FreeBody motion is recovered from its joints."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -26,7 +28,9 @@ def test_joints_of_a_known_motion_are_recovered(body):
     joints = synthetic.pose(truth, body).joints.numpy()
     targets = joints.copy()
     targets[:, JOINT_INDEX["spine2"]] = np.nan  # a joint the capture does not give
-    res = fit_positions(targets, body, 30.0)
+    # A weak shape prior: the shipped one (0.1) holds the shape near the mean, 8 mm off this shape.
+    weak = replace(PositionFitConfig.default(), shape_prior=1e-3)
+    res = fit_positions(targets, body, 30.0, config=weak)
     assert res.motion.num_frames == 8 and res.motion.fps == 30.0
     assert res.joint_error.max() < 0.005, res.joint_error  # the weighted joints, metres
     fitted = synthetic.pose(res.motion, body).joints.numpy()

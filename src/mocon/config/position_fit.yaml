@@ -24,6 +24,11 @@ weights:
   right_wrist: 1.0
 pose_prior: 0.00001
 smooth: 0.0001
-shape_prior: 0.001
+# shape_prior: with 0.001 the shape took 5-13 (std units) per beta to absorb where the captures' skeletons
+# place their joints (CMU 01_01: mean joint error 25.6 mm, head only 0.38 m above the pelvis); 0.1 keeps
+# every beta within ~0.5 for 29.5 mm (01_01, 400 frames; 10: all ~0, 30.1 mm): a body of FreeBody's
+# shape space, so the fit (bench/fit_real.py, shape held near the mean) is not measured against an
+# implausible body.
+shape_prior: 0.1
 iterations: 150
 history_size: 20

@@ -35,6 +35,7 @@ import math
 import os
 import re
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -182,6 +183,73 @@ def _prescan(path: Path) -> tuple[int, list[int]]:
     return frames, [len(r) for r in rows[:frames]]
 
 
+def _read_source(p: Path, scale: float):
+    """The BVH's own skeleton: joints (file order), parents, offsets (x ``scale``), (n, T, 3, 3) world
+    rotations and (T, 3) root positions (x ``scale``) in the file's frame, and the frame time."""
+    if not p.is_file():
+        raise MoconError(f"{p}: no such file")
+    frames, row_sizes = _prescan(p)
+    try:
+        skeleton = readAsBvh(str(p), loadKeyFrames=False)
+        n_channels = sum(len(entry[0].Channels) for entry in skeleton.Root.layout())
+        for i, n in enumerate(row_sizes):
+            if n != n_channels:
+                raise MoconError(f"{p}: frame {i} has {n} values, the hierarchy has {n_channels} channels")
+        container = readAsBvh(str(p))
+    except (SyntaxError, ValueError, IndexError, TypeError) as exc:
+        if isinstance(exc, MoconError):
+            raise
+        raise MoconError(f"{p}: not a valid BVH file ({exc.args[0] if exc.args else exc})") from None
+    layout = [entry[0] for entry in container.Root.layout()]
+    index = {id(b): i for i, b in enumerate(layout)}
+    parent = [-1] * len(layout)
+    for b in layout:
+        for c in b.Children:
+            parent[index[id(c)]] = index[id(b)]
+    n = len(layout)
+    offsets = np.array([[b.Offset.x, b.Offset.y, b.Offset.z] for b in layout], dtype=np.float64) * scale
+    quat = np.array([[[k.Rotation.x, k.Rotation.y, k.Rotation.z, k.Rotation.w] for k in b.Keyframes]
+                     for b in layout], dtype=np.float64)  # fmt: skip
+    local = Rotation.from_quat(quat.reshape(-1, 4)).as_matrix().reshape(n, frames, 3, 3)
+    world = np.empty_like(local)
+    for i in range(n):
+        world[i] = local[i] if parent[i] < 0 else world[parent[i]] @ local[i]
+    root_pos = np.array([[k.Position.x, k.Position.y, k.Position.z] for k in layout[0].Keyframes]) * scale
+    return layout, parent, offsets, world, root_pos, float(container.FrameTime)
+
+
+def smpl_joint_names(names: Sequence[str], extra: dict[str, str] | None = None) -> list[str | None]:
+    """The SMPL joint of each of a skeleton's joints (file order; None: none, or taken by an earlier
+    joint): ``extra`` first, then :func:`smpl_joint_name`. In the Biovision naming (``LeftCollar``,
+    ``LeftShoulder``, ``LeftElbow``, ``LeftWrist``) ``LeftShoulder`` is the upper arm, where Mixamo and
+    CMU (``LeftShoulder``, ``LeftArm``, ...) call the clavicle so: a ``*shoulder`` joint whose collar
+    is already taken becomes the shoulder (upper arm) when that is free."""
+    extra = extra or {}
+    out: list[str | None] = []
+    taken: set[str] = set()
+    for raw in names:
+        name = extra.get(raw) or smpl_joint_name(raw)
+        if name in taken and name.endswith("_collar") and "shoulder" in raw.lower():
+            name = name.replace("_collar", "_shoulder")
+        if name not in JOINT_INDEX or name in taken:
+            name = None
+        else:
+            taken.add(name)
+        out.append(name)
+    return out
+
+
+def bvh_joint_positions(
+    path: str | os.PathLike[str], up: str = "y", scale: float = 1.0
+) -> tuple[list[str], np.ndarray, float]:
+    """The BVH's joint names (file order), their (T, n, 3) world positions in the Z-up world (lengths x
+    ``scale``) and the frame rate: the capture as it is, with no retargeting."""
+    p = Path(path)
+    layout, parent, offsets, world, root_pos, frame_time = _read_source(p, scale)
+    pos = _joint_world_positions(world, offsets, parent, root_pos)  # (n, T, 3), file frame
+    return [b.Name for b in layout], np.swapaxes(pos, 0, 1) @ _to_world_up(up).T, 1.0 / frame_time
+
+
 def read_bvh(
     path: str | os.PathLike[str],
     rest: np.ndarray | None = None,
@@ -200,49 +268,17 @@ def read_bvh(
         names: extra BVH-name -> SMPL-name mapping, consulted before the built-in one.
     """
     p = Path(path)
-    if not p.is_file():
-        raise MoconError(f"{p}: no such file")
-    frames, row_sizes = _prescan(p)
-    try:
-        skeleton = readAsBvh(str(p), loadKeyFrames=False)
-        n_channels = sum(len(entry[0].Channels) for entry in skeleton.Root.layout())
-        for i, n in enumerate(row_sizes):
-            if n != n_channels:
-                raise MoconError(f"{p}: frame {i} has {n} values, the hierarchy has {n_channels} channels")
-        container = readAsBvh(str(p))
-    except (SyntaxError, ValueError, IndexError, TypeError) as exc:
-        if isinstance(exc, MoconError):
-            raise
-        raise MoconError(f"{p}: not a valid BVH file ({exc.args[0] if exc.args else exc})") from None
-    layout = [entry[0] for entry in container.Root.layout()]
+    layout, parent, offsets, world, root_pos, frame_time = _read_source(p, scale)
+    frames = world.shape[1]
     w = _to_world_up(up)
-
-    # source skeleton: parents, rest positions (file frame), world rotations per frame
-    index = {id(b): i for i, b in enumerate(layout)}
-    parent = [-1] * len(layout)
-    for b in layout:
-        for c in b.Children:
-            parent[index[id(c)]] = index[id(b)]
     n = len(layout)
-    offsets = np.array([[b.Offset.x, b.Offset.y, b.Offset.z] for b in layout], dtype=np.float64) * scale
     rest_src = np.zeros((n, 3))
     for i in range(n):
         rest_src[i] = offsets[i] + (rest_src[parent[i]] if parent[i] >= 0 else 0.0)
-    quat = np.array([[[k.Rotation.x, k.Rotation.y, k.Rotation.z, k.Rotation.w] for k in b.Keyframes]
-                     for b in layout], dtype=np.float64)  # fmt: skip
-    local = Rotation.from_quat(quat.reshape(-1, 4)).as_matrix().reshape(n, frames, 3, 3)
-    world = np.empty_like(local)
-    for i in range(n):
-        world[i] = local[i] if parent[i] < 0 else world[parent[i]] @ local[i]
-    root_pos = np.array([[k.Position.x, k.Position.y, k.Position.z] for k in layout[0].Keyframes]) * scale
 
     # SMPL joint -> BVH joint
-    extra = dict(names or {})
-    smpl_of: dict[int, int] = {}
-    for i, b in enumerate(layout):
-        name = extra.get(b.Name) or smpl_joint_name(b.Name)
-        if name in JOINT_INDEX and JOINT_INDEX[name] not in smpl_of:
-            smpl_of[JOINT_INDEX[name]] = i
+    mapped = smpl_joint_names([b.Name for b in layout], names)
+    smpl_of = {JOINT_INDEX[name]: i for i, name in enumerate(mapped) if name is not None}
     for req in ("pelvis",):
         if JOINT_INDEX[req] not in smpl_of:
             raise MoconError(
@@ -278,7 +314,7 @@ def read_bvh(
         poses=poses,
         trans=trans,
         shape=np.zeros(10) if shape is None else shape,
-        fps=1.0 / container.FrameTime,
+        fps=1.0 / frame_time,
         body_model=body_model,
         source=str(p),
     )
