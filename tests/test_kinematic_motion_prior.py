@@ -10,6 +10,7 @@ from mocon.errors import MoconError
 from mocon.kinematic import synthetic
 from mocon.kinematic.motion_prior import (
     HELD_OUT_CLIPS,
+    HELD_OUT_REAL,
     load_prior,
     load_training_motions,
     mirror_poses,
@@ -29,9 +30,13 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_shipped_prior_reconstructs_held_out_clips_better_than_zero_and_mean_pose():
+    from mocon.formats.deepmimic import is_clip
+
     model = load_prior()
-    assert not set(HELD_OUT_CLIPS) & set(model.meta["sources"])  # trained without the test clips
-    train = load_training_motions(model.meta["sources"])
+    sources = model.meta["sources"]
+    assert not set(HELD_OUT_CLIPS) & set(sources)  # trained without the test clips
+    assert not [s for s in sources for held in HELD_OUT_REAL if held in s]  # nor bench/fit_real.py's
+    train = load_training_motions([s for s in sources if is_clip(s)])  # the fetched captures are not here
     mean_rv = roma.rotmat_to_rotvec(
         roma.special_procrustes(roma.rotvec_to_rotmat(torch.as_tensor(np.concatenate(train))).mean(0))
     ).numpy()
@@ -81,9 +86,13 @@ def test_training_improves_and_the_command_writes_weights_atomically(tmp_path, c
     poses = np.concatenate([np.zeros((30, 1, 3)), motions[0][:30]], axis=1)
     Motion(poses, np.zeros((30, 3)), np.zeros(10), 30.0).save(folder / "a.npz")
     out = tmp_path / "prior.pt"
-    assert main(["motion-prior-train", str(folder), "punch", "-o", str(out), "--epochs", "2", "--quiet"]) == 0
+    args = ["motion-prior-train", str(folder), "punch", "-o", str(out), "--epochs", "2", "--latent", "8"]
+    args.append("--quiet")
+    assert main(args) == 0
     model = load_prior(out)
     assert model.meta["sources"] == [str(folder), "punch"]
+    assert model.latent_dim == 8
+    assert main([*args[:-2], "0", "--quiet"]) == 2  # --latent 0
     assert main(["motion-prior-train", "no_such_clip", "-o", str(tmp_path / "x.pt"), "--quiet"]) == 2
     assert "not a folder, an .npz motion or a DeepMimic clip name" in capsys.readouterr().err
     assert not (tmp_path / "x.pt").exists()

@@ -47,6 +47,9 @@ from mocon.fileio import atomic_path
 NUM_BODY = NUM_JOINTS - 1  # 23 body joints (root excluded)
 DEFAULT_WEIGHTS = Path(__file__).parent / "data" / "motion_prior.pt"
 HELD_OUT_CLIPS: tuple[str, ...] = ("walk", "run", "jump")
+# Real captures of scripts/fetch_real_motion.py held apart from training (CMU subject 01, both files of
+# the session): bench/fit_real.py fits them.
+HELD_OUT_REAL: tuple[str, ...] = ("assimp_01_01", "assimp_01_03")
 FORMAT = "mocon-motion-prior-1"
 
 
