@@ -1,10 +1,15 @@
 """mocon.distribute: files through the object store, eval cases and prior-data shards on a local Ray."""
 
 import json
+import os
+import sys
+import time
 
 import numpy as np
+import pytest
 
-from mocon.distribute import Where
+from mocon.distribute import DONE, Job, Where, run_jobs
+from mocon.distribute.job import THREAD_VARIABLES
 from mocon.distribute.transfer import local_paths, pack, unpack, unpack_onto
 from mocon.eval.harness import eval_dataset
 from mocon.prior.dataset import SHARD_KEYS, load_dataset, prior_config, write_dataset
@@ -53,3 +58,39 @@ def test_eval_cases_on_ray_give_the_results_computed_here(tmp_path, local_ray):
         assert (a["case"], a["method"]) == (b["case"], b["method"])
         assert {k: a[k] for k in numbers} == {k: b[k] for k in numbers}
     assert sorted(p.name for p in (tmp_path / "ray").glob("*/log.txt")) == ["log.txt", "log.txt"]
+
+
+def scene_sdf_threads(resolution: int) -> dict:
+    """A job: the thread variables it sees, and the CPU seconds of a scene SDF built by libigl, all
+    threads' and this thread's."""
+    from mocon.kinematic.scene import plane_mesh
+    from mocon.kinematic.sdf import SceneSDF
+
+    cpu, main = time.process_time(), time.thread_time()
+    SceneSDF.from_mesh(plane_mesh(0.0), bounds=np.array([[-1, -1, -0.5], [1, 1, 0.5]]), resolution=resolution)
+    return {"env": {v: os.environ.get(v) for v in THREAD_VARIABLES}, "cpu": time.process_time() - cpu,
+            "main": time.thread_time() - main}  # fmt: skip
+
+
+@pytest.mark.parametrize("where", ["local", "ray"])
+def test_a_one_cpu_job_computes_on_one_thread(tmp_path, request, where):
+    if where == "ray":
+        request.getfixturevalue("local_ray")
+        from ray import cloudpickle  # Ray's workers cannot import this test module: send its job by value
+
+        cloudpickle.register_pickle_by_value(sys.modules[__name__])
+        request.addfinalizer(lambda: cloudpickle.unregister_pickle_by_value(sys.modules[__name__]))
+    jobs = [Job(f"sdf{i}", scene_sdf_threads, (64,), cpus=1) for i in range(2)]
+    outcomes = run_jobs(jobs, Where(workers=2) if where == "local" else Where(ray="auto"), tmp_path,
+                        progress=False)  # fmt: skip
+    for o in outcomes:
+        assert o.status == DONE, o.error
+        assert o.value["env"] == dict.fromkeys(THREAD_VARIABLES, "1")
+        assert o.value["main"] >= 0.9 * o.value["cpu"] > 0  # libigl left the other core alone
+
+
+def test_a_job_run_here_sees_its_thread_count_only_while_it_runs(tmp_path, monkeypatch):
+    monkeypatch.delenv("IGL_NUM_THREADS", raising=False)
+    (outcome,) = run_jobs([Job("sdf", scene_sdf_threads, (8,), cpus=3)], Where(), tmp_path, progress=False)
+    assert outcome.value["env"] == dict.fromkeys(THREAD_VARIABLES, "3")
+    assert "IGL_NUM_THREADS" not in os.environ

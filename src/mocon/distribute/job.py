@@ -6,8 +6,11 @@ it reads and writes, so that a runner without a shared file system can hand it l
 (:mod:`mocon.distribute.transfer`). Its return value must be small and picklable (a summary, not the
 data: the data are the files). A job that raises fails alone: its error is kept as one line (a
 :class:`~mocon.errors.MoconError`'s message as it is, anything else with its type) and the traceback goes
-to the job's log file. A job computes on ``cpus`` torch threads wherever it runs (torch's sums are
-ordered by its thread count, so that the last bits of a result do not depend on where it ran).
+to the job's log file. A job computes on ``cpus`` threads wherever it runs: torch's (its sums are
+ordered by its thread count, so that the last bits of a result do not depend on where it ran) and those
+of the native libraries that read a thread count from the environment (:data:`THREAD_VARIABLES`). Of
+these, libigl (the fit's scene SDF) otherwise takes every core of the machine for one job: 2 workers of
+1 CPU then ran 4 threads on 2 cores, and a job run serially used 2 cores while the bench counted 1.
 """
 
 from __future__ import annotations
@@ -27,6 +30,32 @@ from mocon import config
 from mocon.errors import MoconError
 
 DONE, FAILED = "done", "failed"
+
+# The environment variables that set native libraries' thread counts. Each library reads its variable
+# once per process: BLAS and OpenMP when loaded (a local worker has them from its start,
+# :mod:`mocon.distribute.local`), libigl at its first call (:func:`execute` sets it before the job; a
+# process that called libigl before keeps the count it had then).
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "IGL_NUM_THREADS")
+
+
+def thread_environ(cpus: int) -> dict[str, str]:
+    """:data:`THREAD_VARIABLES`, each set to ``cpus``."""
+    return dict.fromkeys(THREAD_VARIABLES, str(max(1, cpus)))
+
+
+@contextlib.contextmanager
+def environ(values: Mapping[str, str]) -> Iterator[None]:
+    """``os.environ`` updated with ``values`` inside the block and as it was after it."""
+    before = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 @dataclass(frozen=True)
@@ -78,13 +107,15 @@ def _one_line(exc: BaseException) -> str:
 
 
 @contextlib.contextmanager
-def _torch_threads(n: int) -> Iterator[None]:
+def _threads(n: int) -> Iterator[None]:
+    """Compute on ``n`` threads inside the block: torch's and the native libraries' (module docstring)."""
     import torch
 
     before = torch.get_num_threads()
     torch.set_num_threads(max(1, n))
     try:
-        yield
+        with environ(thread_environ(n)):
+            yield
     finally:
         torch.set_num_threads(before)
 
@@ -99,7 +130,7 @@ def execute(job: Job, overlay: dict[str, Any] | None = None, paths: Mapping[str,
     log = job.log_path(paths)
     t0 = time.perf_counter()
     with contextlib.ExitStack() as stack:
-        stack.enter_context(_torch_threads(job.cpus))
+        stack.enter_context(_threads(job.cpus))
         if log is not None:
             log.parent.mkdir(parents=True, exist_ok=True)
             fh = stack.enter_context(open(log, "a", buffering=1, encoding="utf-8"))

@@ -1,7 +1,9 @@
 """Jobs on this machine: one after the other in this process, or on a pool of worker processes.
 
 The pool starts ``workers`` processes (``spawn``: nothing of the driver's state is inherited but the
-environment), each computing on ``cpus`` threads (``OMP_NUM_THREADS``, as Ray sets it for a task), and
+environment), each computing on ``cpus`` threads (the thread variables of
+:data:`~mocon.distribute.job.THREAD_VARIABLES` are in its environment from its start, before any
+library that reads them is loaded), and
 hands each idle one the next job. A worker that dies (killed, out of memory) takes only its job with it:
 that job is started again up to ``retries`` times, else reported failed, and a fresh worker takes its
 place.
@@ -11,16 +13,13 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing as mp
-import os
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
-from mocon.distribute.job import Job, Outcome, execute
-
-THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+from mocon.distribute.job import Job, Outcome, environ, execute, thread_environ
 
 
 def run_serial(jobs: Iterable[Job], overlay: dict[str, Any], started: Callable[[Job], None],
@@ -31,10 +30,8 @@ def run_serial(jobs: Iterable[Job], overlay: dict[str, Any], started: Callable[[
         finished(job, execute(job, overlay))
 
 
-def _worker_main(conn: Connection, cpus: int) -> None:
+def _worker_main(conn: Connection) -> None:
     """A pool worker: run the jobs it is sent until it is sent None."""
-    for var in THREAD_VARIABLES:
-        os.environ[var] = str(cpus)
     while (msg := conn.recv()) is not None:
         job, overlay = msg
         conn.send(execute(job, overlay))
@@ -49,8 +46,9 @@ class _Worker:
 
 def _start(ctx: Any, cpus: int) -> _Worker:
     parent, child = ctx.Pipe()
-    process = ctx.Process(target=_worker_main, args=(child, cpus), daemon=True)
-    process.start()
+    process = ctx.Process(target=_worker_main, args=(child,), daemon=True)
+    with environ(thread_environ(cpus)):  # the spawned interpreter starts with this process's environment
+        process.start()
     child.close()
     return _Worker(process, parent)
 

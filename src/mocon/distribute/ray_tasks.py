@@ -1,10 +1,13 @@
 """Jobs as Ray tasks on a running cluster (``ray start --head`` on one machine, ``ray start
 --address=HEAD:6379`` on the others) or on the Ray instance the caller already started.
 
-Each job is one task that asks Ray for ``job.cpus`` CPUs; no more tasks are in flight than the cluster's
-CPUs hold, so the object store holds the packed inputs of the running ones only. A task whose worker
-dies is retried ``retries`` times by Ray, else reported failed; a job that raised is not retried. How
-the files travel (shared file system or object store): :mod:`mocon.distribute.transfer`.
+Each job is one task that asks Ray for ``job.cpus`` CPUs and runs in a worker process started with the
+thread variables set to them (:data:`~mocon.distribute.job.THREAD_VARIABLES`, as Ray's ``runtime_env``:
+a library reads its variable once per process, so a worker that ran jobs of other CPUs is not reused
+for it). No more tasks are in flight than the cluster's CPUs hold, so the object store holds the packed
+inputs of the running ones only. A task whose worker dies is retried ``retries`` times by Ray, else
+reported failed; a job that raised is not retried. How the files travel (shared file system or object
+store): :mod:`mocon.distribute.transfer`.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
-from mocon.distribute.job import FAILED, Job, Outcome, execute
+from mocon.distribute.job import FAILED, Job, Outcome, execute, thread_environ
 from mocon.distribute.transfer import local_paths, pack, sees_probe, unpack, unpack_onto
 from mocon.errors import MoconError
 
@@ -84,9 +87,10 @@ def run_ray(jobs: Iterable[Job], address: str, retries: int, overlay: dict[str, 
         while pending and len(inflight) < _capacity(ray, need):
             job = pending.pop()
             packed = [] if transfer == "shared" else [ray.put(pack(job.paths, job.paths))]
-            ref = remote.options(num_cpus=job.cpus, max_retries=retries, name=f"mocon {job.name}").remote(
+            ref = remote.options(num_cpus=job.cpus, max_retries=retries, name=f"mocon {job.name}",
+                                 runtime_env={"env_vars": thread_environ(job.cpus)}).remote(
                 job, packed, overlay, probe, transfer
-            )
+            )  # fmt: skip
             inflight[ref] = job
             started(job)
         ready, _ = ray.wait(list(inflight), num_returns=1)
