@@ -3,10 +3,13 @@
 Four short keypoint inputs (DeepMimic clips seen by a virtual camera, as ``mocon demo`` makes them) are
 captured by :func:`mocon.pipeline.batch.capture_batch` three times in one run, each into a fresh folder:
 serially in this process, on ``--workers`` local processes and as Ray tasks on a local Ray instance of
-``--workers`` CPUs. Each job computes on 1 thread, so 2 workers can use 2 cores; the parallel timings
+``--workers`` CPUs. Each job computes on 1 thread in all three (torch, MuJoCo, libigl's scene SDF, BLAS:
+:mod:`mocon.distribute.job`), so serially it uses 1 core and 2 workers can use 2; the parallel timings
 include starting the workers (imports), the Ray timing not Ray's own start. The results are checked
 to be the same files in the three modes. The serial seconds of each input bound the speed-up any
-scheduler can reach on an uneven batch (printed as ``speedup_bound``).
+scheduler can reach on an uneven batch (printed as ``speedup_bound``). Other processes on the machine
+distort the timings: the 1-minute load average before and after is printed (``load_before`` is the
+others' load; above ~0.3 the speed-ups are not to be trusted).
 
     python bench/batch.py [--frames 30] [-n 200] [-k 10] [--workers 2]
 Last line: name=value pairs.
@@ -15,6 +18,7 @@ Last line: name=value pairs.
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -75,13 +79,14 @@ def main() -> None:
 
     opts = CaptureOptions(sampler="uniform", num_samples=a.n, num_saved=a.k, threads=1, render=False,
                           progress=False)  # fmt: skip
+    load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory(prefix="mocon-bench-batch-") as tmp:
         root = Path(tmp)
         inputs = _inputs(root, a.frames)
         serial, jobs = _timed(inputs, root / "serial", opts, Where())
-        local, _ = _timed(inputs, root / "local", opts, Where(workers=a.workers))
+        local, local_jobs = _timed(inputs, root / "local", opts, Where(workers=a.workers))
         ray.init(num_cpus=a.workers, include_dashboard=False, log_to_driver=False)
-        on_ray, _ = _timed(inputs, root / "ray", opts, Where(ray="auto"))
+        on_ray, ray_jobs = _timed(inputs, root / "ray", opts, Where(ray="auto"))
         ray.shutdown()
         for p in inputs:
             want = Motion.load(root / "serial" / p.stem / "physical.npz").poses
@@ -93,11 +98,16 @@ def main() -> None:
           f"{a.workers} local workers {local:.1f} s ({serial / local:.2f}x), "
           f"Ray on {a.workers} CPUs {on_ray:.1f} s ({serial / on_ray:.2f}x); same results")  # fmt: skip
     bound = serial / best_makespan(jobs, a.workers)
-    per = ", ".join(f"{p.stem} {j:.1f}" for p, j in zip(inputs, jobs, strict=True))
-    print(f"serial seconds per input: {per}; their best split on {a.workers} workers allows {bound:.2f}x")
+    for mode, secs in (("serial", jobs), ("local", local_jobs), ("ray", ray_jobs)):
+        per = ", ".join(f"{p.stem} {j:.1f}" for p, j in zip(inputs, secs, strict=True))
+        print(f"{mode} seconds per input: {per} (sum {sum(secs):.1f})")
+    print(f"the serial seconds' best split on {a.workers} workers allows {bound:.2f}x")
+    load_after = os.getloadavg()[0]
+    print(f"1-minute load average: {load_before:.2f} before (others), {load_after:.2f} after")
     print(f"inputs={len(inputs)} frames={a.frames} workers={a.workers} serial_s={serial:.2f} "
           f"local_s={local:.2f} ray_s={on_ray:.2f} speedup_local={serial / local:.2f} "
-          f"speedup_ray={serial / on_ray:.2f} speedup_bound={bound:.2f}")
+          f"speedup_ray={serial / on_ray:.2f} speedup_bound={bound:.2f} load_before={load_before:.2f} "
+          f"load_after={load_after:.2f}")
 
 
 if __name__ == "__main__":
