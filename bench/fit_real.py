@@ -13,13 +13,15 @@ is a source it never saw. The motion is put on the ground and seen, for each azi
 (``mocon.kinematic.synthetic.orbit_camera``), with Gaussian pixel noise and random drop-outs (seed =
 the azimuth's index), then fitted with the shipped 4-stage configuration and a ground plane
 (``config/fit.yaml``), once per ``--motion-prior`` variant: ``none`` (pose-space prior
-``||theta||^2``), ``default`` (the shipped weights) or a weights file.
+``||theta||^2``), ``default`` (the shipped weights) or a weights file (the weights shipped before the
+real captures: ``git show 80dc328:src/mocon/kinematic/data/motion_prior.pt > old.pt``).
 
 Per variant and azimuth, and the mean over the azimuths (mm): MPJPE (root-relative), PA-MPJPE (per-frame
 similarity Procrustes), e_S (mm/frame, difference of joint speeds), e_fz (foot-joint height error),
-pen (the deepest sole point below the ground over all frames) and the fit's seconds. The last line
-holds the means as ``name=value`` pairs, the variant first (a weights file by its stem):
-``none_pa_mpjpe=... default_pa_mpjpe=...``. The default run (3 variants x 4 azimuths x 300 frames)
+pen (the deepest sole point below the ground over all frames) and the fit's seconds; for a motion
+model also the PA-MPJPE of the source's own poses encoded and decoded (what it can represent). The
+last line holds the means as ``name=value`` pairs, the variant first (a weights file by its stem):
+``none_pa_mpjpe=... default_pa_mpjpe=...``. The default run (2 variants x 4 azimuths x 300 frames)
 takes a few minutes on one core; ``--frames``, ``--azimuths`` and ``--iterations-scale`` make it
 longer or shorter.
 """
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace as dc_replace
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +39,7 @@ import torch
 from mocon.body import load_body_model
 from mocon.eval import metrics
 from mocon.kinematic import synthetic
-from mocon.kinematic.fit import FitConfig, fit, foot_points
+from mocon.kinematic.fit import FitConfig, fit, foot_points, resolve_motion_prior
 from mocon.kinematic.motion_prior import HELD_OUT_REAL
 from mocon.kinematic.scene import plane_mesh
 from mocon.motion import Motion
@@ -79,6 +82,21 @@ def fit_view(args, body, cfg: FitConfig, motion: Motion, azimuth: float, seed: i
         "pen": max(0.0, -1000.0 * float(sole[..., 2].min())),
     }
     return row, seconds
+
+
+def reconstruction_pa_mpjpe(body, motion: Motion, variant: str) -> float | None:
+    """PA-MPJPE (mm) of ``motion`` with its body poses encoded and decoded by the variant's motion model
+    (root, translation and shape kept): what the model can represent of the source at best; None for
+    ``none``."""
+    prior = resolve_motion_prior(variant)
+    if prior is None:
+        return None
+    with torch.no_grad():
+        body_poses = prior.decode_poses(prior.encode_poses(torch.as_tensor(motion.poses[:, 1:]))).numpy()
+    poses = motion.poses.copy()
+    poses[:, 1:] = body_poses
+    rec = synthetic.pose(dc_replace(motion, poses=poses), body).joints.numpy()
+    return metrics.pa_mpjpe(rec, synthetic.pose(motion, body).joints.numpy())
 
 
 def variant_name(variant: str) -> str:
@@ -125,6 +143,10 @@ def main() -> None:
             print(f"{name:>12s} {az:7.0f} {cells} {seconds:6.1f}")
         mean = {k: float(np.mean([r[k] for r in rows])) for k in METRICS}
         print(f"{name:>12s} {'mean':>7s} " + " ".join(f"{mean[k]:8.1f}" for k in METRICS))
+        rec = reconstruction_pa_mpjpe(body, motion, variant)
+        if rec is not None:
+            print(f"{name:>12s} the source's poses encoded and decoded: PA-MPJPE {rec:.1f} mm")
+            mean["recon_pa_mpjpe"] = rec
         summary.update({f"{name}_{k}": v for k, v in mean.items()})
     print(" ".join(f"{k}={v:.1f}" for k, v in summary.items()))
 

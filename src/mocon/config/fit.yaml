@@ -46,16 +46,25 @@ prior:
   # 1, 46 mm with 1000), so the shape is held near the mean unless the data insist.
   shape_prior_scale: 1000.0
   # Latent motion prior (mocon.kinematic.motion_prior): "default" = the shipped weights
-  # (kinematic/data/motion_prior.pt), a path to other weights, or "none" for the pose-space prior.
+  # (kinematic/data/motion_prior.pt, trained by scripts/train_motion_prior.sh on the DeepMimic clips and
+  # the real captures except CMU subject 01), a path to other weights, or "none" for the pose-space prior.
   # With it the fit optimises the per-frame latent z (initialised by encoding the initial poses); the
   # stages' pose_prior weight times latent_prior_scale multiplies sum_t ||z_t||^2 and the smooth weight
-  # the second difference of z.
-  motion_prior: default
-  # Measured (experiments/fit_synthetic.py, held-out walk/run/jump, 45 frames, ground term at the table's
-  # weight x 1): MPJPE / PA-MPJPE mean 87.9 / 71.0 mm with 0.1, 91.3 / 68.6 with 1.0, 98.8 / 73.9 without
-  # the motion prior; with interaction_scale 0.1 (shipped) 80.5 / 65.1 against 87.5 / 69.3 without it.
-  # (No scene term at all: 82.2 / 64.5 with, 79.9 / 64.5 without the motion prior.)
-  latent_prior_scale: 0.1
+  # the second difference of z. Measured on the held-apart real capture (bench/fit_real.py: CMU 01_01,
+  # 300 frames, 4 azimuths, 3 px noise, 5% drop-outs; mean PA-MPJPE / MPJPE / e_S / e_fz / deepest sole
+  # point below the ground, mm):
+  #   pose-space prior (none)          111.1 / 181.7 / 38.6 / 36.5 / 33.6
+  #   previous weights (DeepMimic only), scale 0.1   78.8 / 116.4 / 29.1 / 31.8 / 41.1;  0.3: 82.7 / 121.1
+  #   shipped weights, scale 0.03      74.5 / 115.2 / 29.0 / 32.4 / 43.2
+  #                          0.1       74.4 / 115.4 / 28.7 / 32.2 / 45.5
+  #                          0.3       73.3 / 111.4 / 25.2 / 30.2 / 23.9   <- shipped
+  #                          1.0       80.4 / 117.3 / 24.0 / 28.7 / 26.6
+  # (0.3 with stage 4's pose_prior a tenth, 0.178: 73.3 / 111.4 / 25.2 / 30.2 / 23.8, no change. DeepMimic
+  # walk/run/jump, experiments/fit_synthetic.py, MPJPE / PA-MPJPE: 68.9 / 57.2 shipped, 73.6 / 62.0 the
+  # previous weights at 0.1, 84.2 / 69.5 pose-space prior.)
+  # (The previous weights were best at 0.1 on the DeepMimic walk/run/jump too: experiments/fit_synthetic.py,
+  # 45 frames, MPJPE / PA-MPJPE 87.9 / 71.0 with 0.1 and 91.3 / 68.6 with 1.0 before the penetration term.)
+  latent_prior_scale: 0.3
   # SMPL joints given a per-frame rotation residual on top of the decoded pose in stages with a
   # `residual` weight (stage 4): hips, knees, ankles, feet. Why: the decoder couples both legs (and
   # frames), so with z alone the interaction term lowered the stance foot by changing z, which dragged
