@@ -53,7 +53,7 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
         secs = time.perf_counter() - t0
         f = r.frames_done
         sim_j = dyn.features(r.states).joints
-        ref_j = tr.ref_feat.joints[:f]
+        ref_j = tr.clip_feat.joints[:f]
         rows.append({
             "success": float(r.success),
             "mpjpe": metrics.mpjpe(sim_j, ref_j),
@@ -70,7 +70,7 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
     out["s_per_frame"] = float(np.mean([r["s_per_frame"] for r in rows]))
     out["restarts"] = float(np.mean([r["restarts"] for r in rows]))
     out["frames"] = float(np.mean([r["frames"] for r in rows]))
-    out["clip_skate"] = metrics.foot_skating(tr.ref_feat.joints, fps=st.sampling_hz)
+    out["clip_skate"] = metrics.foot_skating(tr.clip_feat.joints, fps=st.sampling_hz)
     out["num_frames"] = float(tr.num_frames)
     return out
 

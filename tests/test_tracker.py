@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from mocon import config
 from mocon.body import load_body_model
 from mocon.control.dynamics import SimDynamics
 from mocon.control.samplers import make_sampler
@@ -132,7 +133,8 @@ def test_reference_is_grounded_on_flat_ground(dyn):
     s2[:, 2] -= off
     assert abs(dyn.ground_offset(s2)) < 1e-9
     assert abs(dyn.ground_offset(dyn.sim.standing_state()[None])) < 2e-3  # qpos0 stands on z = 0
-    tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(ground_reference=True))
+    settings = TrackSettings.from_config(ground_reference=True, support_feet=False)
+    tr = Tracker(dyn, make_sampler("none"), settings)
     tr.setup(ref, None)
     assert tr.ground_shift == pytest.approx(-off)
     np.testing.assert_allclose(tr.ref_states[:, 2], s[:, 2] - off)
@@ -157,7 +159,8 @@ def test_stance_grounding_plants_the_support_foot_and_keeps_flight(dyn):
     jump = dyn.reference_states(load_deepmimic("jump", fps=30, body=dyn.body))
     low = dyn.foot_lows(ground_states(dyn, jump, "stance")[0]).min(1)
     assert low.max() > 0.15 and low.min() > -1e-6  # the flight is kept, the landing not sunk
-    tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(ground_reference="stance"))
+    settings = TrackSettings.from_config(ground_reference="stance", support_feet=False)
+    tr = Tracker(dyn, make_sampler("none"), settings)
     tr.setup(load_deepmimic("kick", fps=30, body=dyn.body), None)
     np.testing.assert_allclose(tr.ref_states, stance)
     with pytest.raises(MoconError, match="ground_reference"):
@@ -165,6 +168,54 @@ def test_stance_grounding_plants_the_support_foot_and_keeps_flight(dyn):
     with pytest.raises(MoconError, match="ground_reference"):
         TrackSettings.from_config(ground_reference="floor")
     assert TrackSettings.from_config(ground_reference=True).ground_reference == "clip"  # YAML true
+
+
+def test_support_puts_the_hovering_still_foot_down_and_leaves_the_swing(dyn):
+    """The kick's back foot hovers 25-33 mm while it stands still in the wind-up; supported, both feet
+    touch the ground there, by leg IK alone (the pelvis and upper body do not move, the foot keeps its
+    orientation), while the kicking foot in the air and the walk's fast swing foot are left alone."""
+    from mocon.control.grounding import move_ankles, support_offsets
+
+    kick = load_deepmimic("kick", fps=30, body=dyn.body)
+    tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(support_feet=True))
+    tr.setup(kick, None)
+    before = dyn.foot_lows(dyn.reference_states(tr.ref_input))  # not grounded: relative heights
+    after = dyn.foot_lows(tr.ref_states)
+    assert (before[:6, 1] - before[:6, 0]).min() > 0.02  # the right foot hovers over the left
+    assert np.abs(after[:6]).max() < 5e-3  # both feet down
+    air = before[:, 1] - before[:, 0] > 0.3  # the kick
+    np.testing.assert_allclose(tr.ref_feat.joints[air, 8], tr.clip_feat.joints[air, 8], atol=1e-3)
+    upper = [3, 6, 9, 12, 15, 16, 17, 18, 19, 20, 21]
+    rel, rel0 = (f.joints[:, upper] - f.joints[:, :1] for f in (tr.ref_feat, tr.clip_feat))
+    np.testing.assert_allclose(rel, rel0, atol=1e-9)
+    # re-grounding after a penetrating foot is lifted moves the root a few mm at most
+    assert np.abs(tr.ref_feat.joints[:, 0] - tr.clip_feat.joints[:, 0]).max() < 5e-3
+    # the offsets: a still foot 2 cm up comes down 2 cm; one 10 cm up, or moving at 1 m/s, stays
+    t = 5
+    lows = np.tile([[0.02, 0.0]], (t, 1))
+    still = np.zeros((t, 2, 3))
+    dz = support_offsets(lows, still, 30.0, (0.03, 0.06), (0.3, 0.6), sigma=0)
+    np.testing.assert_allclose(dz, np.tile([[-0.02, 0.0]], (t, 1)))
+    assert not support_offsets(lows * 5, still, 30.0, (0.03, 0.06), (0.3, 0.6), sigma=0).any()
+    moving = still + np.arange(t)[:, None, None] * np.array([1.0 / 30, 0, 0])
+    assert not support_offsets(lows, moving, 30.0, (0.03, 0.06), (0.3, 0.6), sigma=0).any()
+    # lower_feet moves the ankle by the offset and keeps the foot's world orientation
+    from mocon.formats.leg_ik import forward_kinematics_np
+
+    rest = dyn.character.rest_joints
+    off = np.zeros((kick.num_frames, 2, 3))
+    off[..., 2] = [0.03, 0.01]  # up: always within the leg's reach
+    low = move_ankles(kick, rest, off)
+    p0, r0 = forward_kinematics_np(kick.poses, kick.trans, rest)
+    p1, r1 = forward_kinematics_np(low.poses, low.trans, rest)
+    np.testing.assert_allclose(p1[:, [7, 8]] - p0[:, [7, 8]], off, atol=1e-6)
+    np.testing.assert_allclose(r1[:, [7, 8]], r0[:, [7, 8]], atol=1e-9)
+    config.use_overlay({"control": {"support": {"height": [0.06, 0.03]}}})
+    try:
+        with pytest.raises(MoconError, match=r"support\.height"):
+            TrackSettings.from_config()
+    finally:
+        config.use_overlay(None)
 
 
 def test_planted_feet_are_the_reference_support_feet(dyn):

@@ -30,6 +30,14 @@ ground_reference: stance
 grounding:
   max_height: 0.08       # m: the lower foot is planted when at most this high after the clip shift ...
   max_speed: 0.6         # m/s: ... and its ankle slower than this
+# Feet the grounded reference holds just above the ground while they barely move are put on it by leg
+# IK (mocon.control.grounding.support_offsets, move_ankles): the kick's back foot hovers 25-33 mm in its
+# wind-up, so the character stood on one leg and drifted 145 mm from the reference in 10 frames.
+support_feet: true
+support:
+  height: [0.03, 0.06]   # m: a foot's lowest point this close to the ground is moved fully / not at all
+  speed: [0.3, 0.6]      # m/s: its ankle this slow horizontally: fully / not at all
+  sigma: 1.0             # frames: Gaussian smoothing of the offsets over time
 planted:                 # a reference foot the foot_slide term keeps in place (after grounding)
   max_height: 0.02       # m: its lowest point at most this high ...
   max_speed: 0.2         # m/s: ... and its ankle and toes slower than this horizontally

@@ -20,15 +20,34 @@ hopping, and the search then drifts and falls. Two ways to shift the reference v
     ``d(dz)/dt`` (central differences) so the state stays consistent.
 
 Only the root height changes: root-relative metrics (MPJPE, PA-MPJPE) of the reference do not.
+
+**Supporting feet** (``control.yaml`` ``support_feet``). A retargeted or fitted reference often holds a
+foot a few centimetres above the floor while it stands on it (the kick's back foot hovers 25-33 mm in its
+wind-up: the DeepMimic foot boxes are not FreeBody's), so the character stands on one leg where the
+person stood on two and cannot push off the other: on the kick the root drifted 145 mm from the
+reference in 10 frames. After grounding, each foot ``f`` at frame ``t`` whose lowest point ``l_{t,f}``
+is near the ground and whose ankle moves slowly (horizontal speed ``v_{t,f}``) is moved vertically by
+
+    dz_{t,f} = -l_{t,f} * ramp(|l_{t,f}|; h0, h1) * ramp(v_{t,f}; v0, v1),
+    ramp(x; a, b) = clip((b - x) / (b - a), 0, 1)
+
+(fully below ``h0`` / ``v0``, not at all above ``h1`` / ``v1``), smoothed over time by a Gaussian of
+``sigma`` frames (never below the ground: ``dz >= -l``), and the leg is re-posed by analytic two-bone IK
+(:func:`mocon.formats.leg_ik.solve_leg_ik`: hip and knee turn, the foot keeps its world orientation).
+A swing foot passing low but fast is left alone; a foot already on the ground has ``l = 0``.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
+from scipy.ndimage import gaussian_filter1d
 
 from mocon.errors import MoconError
+from mocon.formats.leg_ik import LEGS, forward_kinematics_np, solve_leg_ik
+from mocon.motion import Motion
 from mocon.sim.state import Q_DIM
 
 MODES = ("none", "clip", "stance")
@@ -101,3 +120,40 @@ def ground_states(
     if t >= 2:
         out[:, ROOT_VZ] += np.gradient(shift, 1.0 / fps)
     return out, shift
+
+
+def _ramp(x: np.ndarray, full: float, none: float) -> np.ndarray:
+    """1 at or below ``full``, 0 at or above ``none``, linear between."""
+    return np.clip((none - x) / max(none - full, 1e-12), 0.0, 1.0)
+
+
+def support_offsets(
+    lows: np.ndarray,
+    ankles: np.ndarray,
+    fps: float,
+    heights: tuple[float, float],
+    speeds: tuple[float, float],
+    sigma: float = 1.0,
+) -> np.ndarray:
+    """(T, 2) vertical ankle offsets (m) that put slow, near-ground feet on the ground (module text)
+    from the grounded reference's foot lowest points ``lows`` (T, 2) and ankle positions ``ankles``
+    (T, 2, 3)."""
+    lows = np.asarray(lows, dtype=np.float64)
+    ankles = np.asarray(ankles, dtype=np.float64)
+    if lows.shape[0] < 2:
+        speed = np.zeros_like(lows)
+    else:
+        speed = np.linalg.norm(np.gradient(ankles[..., :2], 1.0 / fps, axis=0), axis=-1)
+    dz = -lows * _ramp(np.abs(lows), *heights) * _ramp(speed, *speeds)
+    if sigma > 0:
+        dz = gaussian_filter1d(dz, sigma, axis=0, mode="nearest")
+    return np.maximum(dz, -lows)  # the smoothing pushes no foot below the ground
+
+
+def move_ankles(motion: Motion, rest: np.ndarray, offsets: np.ndarray) -> Motion:
+    """``motion`` with each leg re-posed by IK so its ankle moves by ``offsets`` (T, 2, 3) (left,
+    right; world metres); ``rest`` (24, 3) is the skeleton it is posed on."""
+    pos, _ = forward_kinematics_np(motion.poses, motion.trans, rest)
+    targets = {side: pos[:, LEGS[side][2]] + offsets[:, i] for i, side in enumerate(("left", "right"))}
+    poses, _ = solve_leg_ik(motion.poses, motion.trans, rest, targets)
+    return replace(motion, poses=poses)

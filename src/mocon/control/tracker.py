@@ -37,9 +37,14 @@ from typing import Any, Protocol
 import numpy as np
 
 from mocon import config
-from mocon.body.skeleton import NUM_ACTUATED_DOF, NUM_KEYPOINTS
+from mocon.body.skeleton import ANKLES, NUM_ACTUATED_DOF, NUM_KEYPOINTS
 from mocon.control.grounding import MODES as GROUND_MODES
-from mocon.control.grounding import ground_states, planted_feet
+from mocon.control.grounding import (
+    ground_states,
+    move_ankles,
+    planted_feet,
+    support_offsets,
+)
 from mocon.control.losses import FOOT_JOINTS, TERMS, Features, loss_sam, loss_terms, weights_from
 from mocon.control.samplers import ReferenceFrame, Sampler
 from mocon.errors import MoconError
@@ -82,6 +87,17 @@ class Dynamics(Protocol):
         """A Motion (body pose per frame) from (T, 114) states, shape/fps/body model from ``like``."""
 
 
+def _pair(value: Any, name: str) -> tuple[float, float]:
+    """A config pair [full, none] of increasing numbers."""
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise MoconError(f"control.yaml {name} must be two numbers [full, none], got {value!r}") from None
+    if not b > a >= 0:
+        raise MoconError(f"control.yaml {name} must be [full, none] with 0 <= full < none, got {value!r}")
+    return a, b
+
+
 @dataclass
 class TrackSettings:
     """Search settings; defaults from ``config/control.yaml``."""
@@ -103,6 +119,10 @@ class TrackSettings:
     ground_max_speed: float = 0.6  # m/s, ... and slower than this (mocon.control.grounding)
     planted_max_height: float = 0.02  # m: a reference foot this low ...
     planted_max_speed: float = 0.2  # m/s: ... and this slow is planted (foot_slide term)
+    support_feet: bool = False  # put slow near-ground reference feet on the ground by leg IK
+    support_height: tuple[float, float] = (0.03, 0.06)  # m: moved fully below, not at all above
+    support_speed: tuple[float, float] = (0.3, 0.6)  # m/s: likewise for the ankle's speed
+    support_sigma: float = 1.0  # frames: Gaussian smoothing of the offsets
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
     smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
     ramp_targets: bool = False  # PD target ramped over each frame from the previous one (else held)
@@ -128,6 +148,10 @@ class TrackSettings:
             ground_max_speed=float(c["grounding"]["max_speed"]),
             planted_max_height=float(c["planted"]["max_height"]),
             planted_max_speed=float(c["planted"]["max_speed"]),
+            support_feet=bool(c["support_feet"]),
+            support_height=_pair(c["support"]["height"], "support.height"),
+            support_speed=_pair(c["support"]["speed"], "support.speed"),
+            support_sigma=float(c["support"]["sigma"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
             smooth_reference=float(c["smooth_reference"]),
             ramp_targets=bool(c["ramp_targets"]),
@@ -276,25 +300,42 @@ class Tracker:
         self.ref, self.kp = prepare_reference(motion, self.settings.sampling_hz, keypoints)
         self.ref_input = self.ref  # at the sampling rate, before smoothing
         self.ref = self.ref.smoothed(self.settings.smooth_reference)
+        self._ground(motion.source)
+        # what the tracking is measured against: the reference before its feet are supported
+        self.clip_feat = self.dyn.features(self.ref_states)
+        s = self.settings
+        lows = self.dyn.foot_lows(self.ref_states) if hasattr(self.dyn, "foot_lows") else None
+        if s.support_feet and lows is not None:
+            ankles = self.clip_feat.joints[:, list(ANKLES)]
+            dz = support_offsets(
+                lows, ankles, s.sampling_hz, s.support_height, s.support_speed, s.support_sigma
+            )
+            offsets = np.zeros(ankles.shape)
+            offsets[..., 2] = dz
+            self.ref = move_ankles(self.ref, self.dyn.character.rest_joints, offsets)
+            self._ground(motion.source)
+            lows = self.dyn.foot_lows(self.ref_states)
+        self.base_targets = lead_targets(self.ref_states, s.target_lead)
+        self.ref_feat = self.dyn.features(self.ref_states)
+        self.planted = np.zeros((self.ref.num_frames, 2), dtype=bool)  # (T, 2) feet kept in place
+        if lows is not None:
+            feet = self.ref_feat.joints[:, np.array(FOOT_JOINTS)]  # (T, 2, 2, 3)
+            self.planted = planted_feet(lows, feet, s.sampling_hz, s.planted_max_height, s.planted_max_speed)
+        self.num_frames = self.ref.num_frames
+
+    def _ground(self, source: str) -> None:
+        """Character states of ``self.ref``, set on the ground (``ground_shift``: the (T,) metres added
+        to the root height)."""
         self.ref_states = self.dyn.reference_states(self.ref)
         if not np.isfinite(self.ref_states).all():
-            raise MoconError(f"{motion.source}: the reference gives non-finite character states")
-        self.ground_shift = np.zeros(self.ref.num_frames)  # (T,) m, added to the reference root height
+            raise MoconError(f"{source}: the reference gives non-finite character states")
+        self.ground_shift = np.zeros(self.ref.num_frames)
         if hasattr(self.dyn, "foot_lows"):  # a backend that can tell where its feet are
             s = self.settings
             self.ref_states, self.ground_shift = ground_states(
                 self.dyn, self.ref_states, s.ground_reference, s.ground_max_height,
                 s.ground_max_speed, s.sampling_hz,
             )  # fmt: skip
-        self.base_targets = lead_targets(self.ref_states, self.settings.target_lead)
-        self.ref_feat = self.dyn.features(self.ref_states)
-        self.planted = np.zeros((self.ref.num_frames, 2), dtype=bool)  # (T, 2) feet kept in place
-        lows = self.dyn.foot_lows(self.ref_states) if hasattr(self.dyn, "foot_lows") else None
-        if lows is not None:
-            s = self.settings
-            feet = self.ref_feat.joints[:, np.array(FOOT_JOINTS)]  # (T, 2, 2, 3)
-            self.planted = planted_feet(lows, feet, s.sampling_hz, s.planted_max_height, s.planted_max_speed)
-        self.num_frames = self.ref.num_frames
 
     # -------------------------------------------------------------------------------------- scoring
     def _score(
