@@ -84,7 +84,14 @@ mujoco:
   # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.
   solref: [0.02, 1.0]
   solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
-  condim: 6                 # sliding + torsional + rolling friction
+  # condim 6: sliding + torsional + rolling friction. In MuJoCo's elliptic cone the rolling torque
+  # shares the cone with sliding: on the tracked walk a stance foot carried 1056 N m of rolling
+  # torque at 3898 N normal, using the whole cone, and slid 0.4 m/s. condim 3 (sliding only), uniform,
+  # N=1000, K=20, 2 trials: walk 23.2 -> 20.1 mm, run 0/2 -> 1/2 (72.8 -> 42.7), jump 0/2 both, kick
+  # 0/2 both (36 -> 28 of 47 frames), punch e_S 9.8 -> 14.4; make demo 1 of 2 -> 0 of 2 trials (29/39
+  # frames), so 6 stays. Torsional friction 0.05 (with support_feet): walk 22.7 -> 27.2 mm, run 2/2
+  # -> 1/2, jump 59.0 -> 68.9 mm: 0 stays.
+  condim: 6
   # Friction: elliptic cone, impratio > 1 (MuJoCo's advice against soft-contact slip). Walk, uniform,
   # N=200, K=10, 3 trials (bench/fidelity.py): pyramidal / 1: MPJPE 88.6 mm, 2/3; elliptic / 10: 48.0,
   # 3/3; N=1000, K=20, 2 trials: elliptic / 1: 39.7, elliptic / 3: 28.2 mm. At 10 the PD stand of

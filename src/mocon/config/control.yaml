@@ -32,7 +32,10 @@ grounding:
   max_speed: 0.6         # m/s: ... and its ankle slower than this
 # Feet the grounded reference holds just above the ground while they barely move are put on it by leg
 # IK (mocon.control.grounding.support_offsets, move_ankles): the kick's back foot hovers 25-33 mm in its
-# wind-up, so the character stood on one leg and drifted 145 mm from the reference in 10 frames.
+# wind-up, so the character stood on one leg and drifted 145 mm from the reference in 10 frames (33
+# mm supported). Uniform, N=1000, K=20, 2 trials (bench/fidelity.py), false -> true: walk 23.2 -> 22.7
+# mm; run 0/2 (72.8 mm) -> 2/2 (59.6); jump 0/2 both (30 -> 33 of 54 frames); kick 0/2 -> 1/2; punch
+# 31.2 -> 30.5 mm; make demo (earlier fit) 72.5 -> 69.3 mm, e_S 13.1 -> 11.4, 1 -> 2 of 2 trials.
 support_feet: true
 support:
   height: [0.03, 0.06]   # m: a foot's lowest point this close to the ground is moved fully / not at all
