@@ -35,7 +35,8 @@ The :class:`PriorConfig` defaults and the 150 epochs are the ones measured best 
 ``bench/fit_real.py`` (the held-apart CMU 01_01 capture, 4 azimuths; the fit's mean PA-MPJPE): a wider
 latent (64) 84.0 mm against 74.4 (``latent_prior_scale`` 0.1), KL weight 1e-2 79.5 against 73.3 (0.3),
 400 epochs 79.7 against 73.3 (0.3), although it reconstructs the capture's own poses better (encoded
-and decoded: 54.2 against 59.6 mm).
+and decoded: 54.2 against 59.6 mm); 80-frame training windows (``window``) 74.5 against 73.3 (0.3);
+another seed 73.3.
 """
 
 from __future__ import annotations
