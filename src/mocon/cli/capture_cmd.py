@@ -88,9 +88,8 @@ def demo(
 
     The demo tracks with the default sampler of ``control.yaml`` (``default_sampler``); ``--sampler
     prior`` runs the paper's method with the shipped prior (trained for an earlier tracker). It runs
-    two trials (seeds 0 and 1) and keeps the best successful one: at N=1000, K=20 one trial in three
-    falls before the end of this fitted walk (seeds 0 / 1 / 2: frame 23 of 39 / done / done), and
-    ``success_rate`` reports both.
+    two trials (seeds 0 and 1) and keeps the best successful one (a trial that falls is reported by
+    ``success_rate``; at N=1000, K=20 both track this fitted walk to its end).
     """
     from mocon.pipeline.demo import demo as run
 

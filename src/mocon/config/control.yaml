@@ -46,11 +46,15 @@ planted:                 # a reference foot the foot_slide term keeps in place (
   max_speed: 0.2         # m/s: ... and its ankle and toes slower than this horizontally
 # Gaussian low-pass of the reference (seconds) before it is tracked (mocon.motion.Motion.smoothed):
 # none for a given reference (mocap: sigma 0.067 s took the run from 2/2 to 0/2 at N=1000, K=20); a
-# reference fitted from 2D keypoints by `mocon capture` gets smooth_fitted_reference. A fitted reference jitters (the demo's fit: e_S 16 mm, sigma_S 24 mm; its first frame's finite-difference
-# velocity threw the character sideways at 0.8 m/s). make demo: sigma 0 / 0.033 / 0.067 / 0.1 s tracks
-# 19 / 30 / 39 / 39 of 39 frames, e_S 20.5 / 14.6 / 14.4 / 17.5 mm.
+# reference fitted from 2D keypoints by `mocon capture` gets smooth_fitted_reference: a fitted reference
+# jitters (its first frame's finite-difference velocity threw the character sideways at 0.8 m/s).
+# make demo (the fit of the motion model trained on the real captures too, supported feet; MPJPE /
+# e_S / e_fz mm against the truth; fit 52.3 / 10.2 / 46.8): sigma 0 fell at frame 13; 0.02 60.3 /
+# 10.5 / 31.1; 0.033 51.8 / 9.4 / 33.5; 0.05 54.8 / 10.6 / 33.3; 0.067 58.7 / 11.3 / 35.4; 0.1 60.9 /
+# 10.4 / 33.5 (2 of 2 trials each). With the earlier, jerkier fit (e_S 16) 0 / 0.033 / 0.067 / 0.1
+# tracked 19 / 30 / 39 / 39 of 39 frames.
 smooth_reference: 0.0
-smooth_fitted_reference: 0.067
+smooth_fitted_reference: 0.033
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true
