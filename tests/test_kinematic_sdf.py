@@ -33,6 +33,26 @@ def test_mesh_sdf_matches_plane_and_stairs_geometry():
     assert np.allclose(sdf.sample_numpy(pts), [0.1, -0.05, 0.1, 0.1, 0.1], atol=0.01)
 
 
+def test_scene_sdf_of_the_ground_slab_is_the_exact_plane_and_other_meshes_are_sampled():
+    """from_scene gives the libigl sampling's values on the ground slab without sampling it, and samples
+    any other mesh (the stairs) or a box that reaches the slab's sides or bottom."""
+    bounds = np.array([[-0.8, -0.8, -0.4], [0.8, 1.6, 1.0]])
+    ground = SceneSDF.from_scene(plane_mesh(0.1), bounds, resolution=17)
+    mesh = SceneSDF.from_mesh(plane_mesh(0.1), bounds=bounds, resolution=17)
+    np.testing.assert_allclose(ground.values, mesh.values, atol=1e-9)
+    z = np.linspace(-0.4, 1.0, 17) - 0.1
+    np.testing.assert_allclose(ground.values, np.broadcast_to(z, (17, 17, 17)))
+    st = Stairs(height=0.2, depth=0.3, count=3, width=3.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
+    stairs = SceneSDF.from_scene(terrain_mesh(st), bounds, resolution=9)
+    sampled = SceneSDF.from_mesh(terrain_mesh(st), bounds=bounds, resolution=9)
+    np.testing.assert_allclose(stairs.values, sampled.values)
+    edge = np.array([[9.5, -0.8, -0.4], [10.5, 1.6, 1.0]])  # past the 20 m slab's side at x = 10
+    far = SceneSDF.from_scene(plane_mesh(0.0), edge, resolution=9)
+    sampled = SceneSDF.from_mesh(plane_mesh(0.0), bounds=edge, resolution=9)
+    np.testing.assert_allclose(far.values, sampled.values)
+    assert not np.allclose(far.values, SceneSDF.from_plane(edge, 0.0, resolution=9).values)
+
+
 def test_sampling_is_differentiable_and_extends_outside_the_box():
     sdf = SceneSDF.from_plane(np.array([[-1, -1, -0.5], [1, 1, 0.5]]), 0.0, resolution=17)
     p = torch.tensor([[0.2, 0.1, 0.13], [0.0, 0.0, 1.5], [0.0, 0.0, -1.0]], dtype=torch.float64)

@@ -373,7 +373,7 @@ def scene_sdf_for(scene: trimesh.Trimesh | SceneSDF, feet: np.ndarray, cfg: FitC
         return scene
     pts = feet.reshape(-1, 3)
     bounds = np.stack([pts.min(0) - cfg.sdf_margin, pts.max(0) + cfg.sdf_margin])
-    return SceneSDF.from_mesh(scene, bounds=bounds, resolution=cfg.sdf_resolution)
+    return SceneSDF.from_scene(scene, bounds, resolution=cfg.sdf_resolution)
 
 
 def _inside(sdf: SceneSDF, points: np.ndarray) -> bool:

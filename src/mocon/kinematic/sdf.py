@@ -117,6 +117,20 @@ class SceneSDF:
         values = np.broadcast_to(z, (int(res[0]), int(res[1]), int(res[2]))).copy()
         return cls(values=values, lo=bounds[0], hi=bounds[1])
 
+    @classmethod
+    def from_scene(
+        cls, mesh: trimesh.Trimesh, bounds: np.ndarray, resolution: int | Sequence[int] = DEFAULT_RESOLUTION
+    ) -> SceneSDF:
+        """The mesh's SDF over ``bounds``: :meth:`from_plane` when the mesh is an axis-aligned slab
+        (the ground of :func:`mocon.kinematic.scene.plane_mesh`) whose top face is the nearest face to
+        every grid point (then its distance is ``z - top`` exactly: the libigl sampling of
+        :meth:`from_mesh` took ~8 CPU s of a capture at 256^3), else :meth:`from_mesh`."""
+        bounds = np.asarray(bounds, dtype=np.float64)
+        top = _slab_top(mesh, bounds)
+        if top is None:
+            return cls.from_mesh(mesh, bounds=bounds, resolution=resolution)
+        return cls.from_plane(bounds, top, resolution=resolution)
+
     def _tensors(self, dtype: torch.dtype, device: torch.device) -> tuple[torch.Tensor, ...]:
         key = (dtype, device)
         if key not in self._cache:
@@ -146,3 +160,18 @@ class SceneSDF:
     def interaction_loss(self, points: torch.Tensor, sigma: float) -> torch.Tensor:
         """Eq. 4: sum of Geman-McClure-robustified signed distances at ``points``."""
         return geman_mcclure(self.sample(points), sigma).sum()
+
+
+def _slab_top(mesh: trimesh.Trimesh, bounds: np.ndarray) -> float | None:
+    """The top height of ``mesh`` when it is an axis-aligned box whose top face is nearer than any
+    other face to every point of the box ``bounds`` (2, 3); else None."""
+    v = np.asarray(mesh.vertices, dtype=np.float64)
+    if len(v) != 8 or len(mesh.faces) != 12 or any(len(np.unique(v[:, a].round(12))) != 2 for a in range(3)):
+        return None
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    # nearest other face: the sides (xy) or the bottom; the top's distance is at most the larger of
+    # the grid's heights above and below it
+    side = min((bounds[0, :2] - lo[:2]).min(), (hi[:2] - bounds[1, :2]).min())
+    below = min(side, bounds[0, 2] - lo[2])
+    reach = max(abs(bounds[1, 2] - hi[2]), abs(hi[2] - bounds[0, 2]))
+    return float(hi[2]) if side > 0 and below > reach else None
