@@ -33,15 +33,22 @@ def test_mesh_sdf_matches_plane_and_stairs_geometry():
     assert np.allclose(sdf.sample_numpy(pts), [0.1, -0.05, 0.1, 0.1, 0.1], atol=0.01)
 
 
-def test_scene_sdf_of_the_ground_slab_is_the_exact_plane_and_other_meshes_are_sampled():
+def test_scene_sdf_of_the_ground_slab_is_the_exact_plane_and_other_meshes_are_sampled(monkeypatch):
     """from_scene gives the libigl sampling's values on the ground slab without sampling it, and samples
-    any other mesh (the stairs) or a box that reaches the slab's sides or bottom."""
-    bounds = np.array([[-0.8, -0.8, -0.4], [0.8, 1.6, 1.0]])
-    ground = SceneSDF.from_scene(plane_mesh(0.1), bounds, resolution=17)
+    any other mesh (the stairs), a box that reaches the slab's sides or a grid reaching so far below its
+    top that the bottom face is nearer."""
+    bounds = np.array([[-0.8, -0.8, -0.7], [0.8, 1.6, 1.0]])  # the fit's box: feet +- 0.6 m and more
     mesh = SceneSDF.from_mesh(plane_mesh(0.1), bounds=bounds, resolution=17)
+    thin = SceneSDF.from_scene(plane_mesh(0.1, thickness=1.0), bounds, resolution=9)  # bottom at -0.9
+    assert not np.allclose(thin.values, SceneSDF.from_plane(bounds, 0.1, resolution=9).values)
+    sampled = []
+    monkeypatch.setattr(SceneSDF, "from_mesh", classmethod(lambda cls, *a, **k: sampled.append(a)))
+    ground = SceneSDF.from_scene(plane_mesh(0.1), bounds, resolution=17)
+    assert not sampled  # the plane, not libigl
     np.testing.assert_allclose(ground.values, mesh.values, atol=1e-9)
-    z = np.linspace(-0.4, 1.0, 17) - 0.1
+    z = np.linspace(-0.7, 1.0, 17) - 0.1
     np.testing.assert_allclose(ground.values, np.broadcast_to(z, (17, 17, 17)))
+    monkeypatch.undo()
     st = Stairs(height=0.2, depth=0.3, count=3, width=3.0, origin=(0.0, 0.0, 0.0), yaw=np.pi / 2)
     stairs = SceneSDF.from_scene(terrain_mesh(st), bounds, resolution=9)
     sampled = SceneSDF.from_mesh(terrain_mesh(st), bounds=bounds, resolution=9)

@@ -32,8 +32,10 @@ __all__ = [
 ]
 
 
-def plane_mesh(height: float = 0.0, size: float = 20.0, thickness: float = 1.0) -> trimesh.Trimesh:
-    """The ground as a ``size`` x ``size`` slab whose top face is at ``z = height``."""
+def plane_mesh(height: float = 0.0, size: float = 20.0, thickness: float = 4.0) -> trimesh.Trimesh:
+    """The ground as a ``size`` x ``size`` slab whose top face is at ``z = height``, thick enough that
+    its top is the nearest face to any point less than ``thickness / 2`` below it (the half-space's
+    signed distance there: :meth:`mocon.kinematic.sdf.SceneSDF.from_scene`)."""
     return Plane(z=height).to_trimesh(size=size, thickness=thickness)
 
 

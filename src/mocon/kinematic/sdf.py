@@ -163,15 +163,17 @@ class SceneSDF:
 
 
 def _slab_top(mesh: trimesh.Trimesh, bounds: np.ndarray) -> float | None:
-    """The top height of ``mesh`` when it is an axis-aligned box whose top face is nearer than any
-    other face to every point of the box ``bounds`` (2, 3); else None."""
+    """The top height of ``mesh`` when it is an axis-aligned box whose top face is the nearest face to
+    every point of the box ``bounds`` (2, 3); else None.
+
+    Above the top (and inside the footprint) the nearest point of a box is on its top face. A point
+    at depth ``d`` below it is nearer the top than the bottom while ``d <= z - bottom`` and nearer
+    than the sides while ``d`` is at most its horizontal distance to them: both hold on the whole grid
+    when they hold at its lowest points (depth ``top - bounds_z_lo``) and its xy edges."""
     v = np.asarray(mesh.vertices, dtype=np.float64)
     if len(v) != 8 or len(mesh.faces) != 12 or any(len(np.unique(v[:, a].round(12))) != 2 for a in range(3)):
         return None
     lo, hi = v.min(axis=0), v.max(axis=0)
-    # nearest other face: the sides (xy) or the bottom; the top's distance is at most the larger of
-    # the grid's heights above and below it
     side = min((bounds[0, :2] - lo[:2]).min(), (hi[:2] - bounds[1, :2]).min())
-    below = min(side, bounds[0, 2] - lo[2])
-    reach = max(abs(bounds[1, 2] - hi[2]), abs(hi[2] - bounds[0, 2]))
-    return float(hi[2]) if side > 0 and below > reach else None
+    depth = max(0.0, hi[2] - bounds[0, 2])
+    return float(hi[2]) if side > 0 and depth <= min(side, bounds[0, 2] - lo[2]) else None
