@@ -32,10 +32,11 @@ __all__ = [
 ]
 
 
-def plane_mesh(height: float = 0.0, size: float = 20.0, thickness: float = 4.0) -> trimesh.Trimesh:
-    """The ground as a ``size`` x ``size`` slab whose top face is at ``z = height``, thick enough that
-    its top is the nearest face to any point less than ``thickness / 2`` below it (the half-space's
-    signed distance there: :meth:`mocon.kinematic.sdf.SceneSDF.from_scene`)."""
+def plane_mesh(height: float = 0.0, size: float = 20.0, thickness: float = 20.0) -> trimesh.Trimesh:
+    """The ground as a ``size`` x ``size`` slab whose top face is at ``z = height``, as thick as it is
+    wide, so that its top is the nearest face (the half-space's signed distance,
+    :meth:`mocon.kinematic.sdf.SceneSDF.from_scene`) on any box well inside its footprint, however deep
+    a poor early stage puts the feet (a jump's stage-3 feet reached 2 m below)."""
     return Plane(z=height).to_trimesh(size=size, thickness=thickness)
 
 
