@@ -38,10 +38,9 @@ from mocon.motion import Motion
 from mocon.pipeline.batch import capture_batch
 from mocon.pipeline.capture import CaptureOptions
 
-# kick's capture takes ~1.9x the others' (its fit builds the scene SDF 3 times as the feet leave its box,
-# 8 s each on 1 thread; the others once): walk, run, kick, jump allowed 1.76x on 2 workers at best
-# (CPU seconds per input on 1 thread 26.6, 19.9, 44.7, 22.3, under load), walk, run, punch, jump ~1.9x
-# (punch 29.4); the measured batch is in the README.
+# Chosen when kick's capture took ~1.9x the others' (its fit sampled the ground slab's SDF with libigl
+# 3 times, 8 s each on 1 thread; walk, run, kick, jump allowed 1.76x on 2 workers at best): the fit now
+# takes the ground's exact plane (SceneSDF.from_scene), and these four are within 15% of each other.
 CLIPS = ("walk", "run", "punch", "jump")
 
 
