@@ -91,6 +91,10 @@ mujoco:
   # 0/2 both (36 -> 28 of 47 frames), punch e_S 9.8 -> 14.4; make demo 1 of 2 -> 0 of 2 trials (29/39
   # frames), so 6 stays. Torsional friction 0.05 (with support_feet): walk 22.7 -> 27.2 mm, run 2/2
   # -> 1/2, jump 59.0 -> 68.9 mm: 0 stays.
+  # Again with support_feet and ramped targets (walk / run / jump / kick / punch, 2 trials; frames reached
+  # where 0/2): condim 6 (rolling 0.3) 22.7 mm / 2/2 59.6 / 32 of 54 / 37 of 47 / 2/2 29.3 mm; condim 3
+  # 19.8 / 2/2 44.6 / 43 / 28 / 0/2 (40 of 65); condim 6 with rolling 0.03 22.8 / 2/2 48.4 / 42 / 30 /
+  # 2/2 29.9: no setting wins on every clip, and foot skating stayed 0.82-0.95 in all three.
   condim: 6
   # Friction: elliptic cone, impratio > 1 (MuJoCo's advice against soft-contact slip). Walk, uniform,
   # N=200, K=10, 3 trials (bench/fidelity.py): pyramidal / 1: MPJPE 88.6 mm, 2/3; elliptic / 10: 48.0,

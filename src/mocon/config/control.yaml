@@ -103,6 +103,9 @@ samplers:
   # MPJPE 40.1 -> 32.7 mm, punch 1/2 66 mm -> 2/2 44 mm, kick 112 -> 86 mm). The old widths (half
   # the CMA-ES bounds: +-0.78 rad on every arm and spine axis, knees bent +0.32 rad on average)
   # tracked the walk at 133 mm (N=200, K=10).
+  # Narrower leg widths do not stop the stance feet sliding (walk / run, 2 trials): these 22.7 mm, run
+  # 2/2 59.6, skating 0.91 / 0.85; ankles half (0.3 0.2 0.1) 26.1, run 0/2, 0.93 / 0.82; ankles a
+  # quarter 28.6, run 0/2, 0.90 / 0.68; hip abduction half (z 0.3) 24.4, run 0/2, 0.92 / 0.88.
   widths:
     left_hip:       [0.8, 0.2, 0.6]
     left_knee:      [0.2, 0.0, 0.0]
