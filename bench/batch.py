@@ -92,10 +92,14 @@ def main() -> None:
     ap.add_argument("-n", type=int, default=200)
     ap.add_argument("-k", type=int, default=10)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--repeats", type=int, default=1,
-                    help="rounds of the three modes, each round in the next rotation of their order")
+    ap.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="rounds of the three modes, each round in the next rotation of their order",
+    )
     ap.add_argument("--clips", default=",".join(CLIPS), help="DeepMimic clips, one input each, in this order")
-    a = ap.parse_args()  # fmt: skip
+    a = ap.parse_args()
     import ray
 
     opts = CaptureOptions(sampler="uniform", num_samples=a.n, num_saved=a.k, threads=1, render=False,
@@ -138,15 +142,19 @@ def main() -> None:
         secs = [float(np.median(c)) for c in zip(*per_input[mode], strict=True)]
         per = ", ".join(f"{p.stem} {j:.1f}" for p, j in zip(inputs, secs, strict=True))
         print(f"{mode} seconds per input (median): {per} (sum {sum(secs):.1f})")
-    print(f"the serial seconds' best split on {a.workers} workers allows {bound:.2f}x, taken in their "
-          f"order {in_order:.2f}x")
+    print(
+        f"the serial seconds' best split on {a.workers} workers allows {bound:.2f}x, taken in their "
+        f"order {in_order:.2f}x"
+    )
     load_after = os.getloadavg()[0]
     print(f"1-minute load average: {load_before:.2f} before (others), {load_after:.2f} after")
-    print(f"inputs={len(inputs)} frames={a.frames} workers={a.workers} repeats={a.repeats} "
-          f"serial_s={serial:.2f} speedup_local={local:.2f} speedup_ray={on_ray:.2f} "
-          f"speedup_local_min={min(speed['local']):.2f} speedup_ray_min={min(speed['ray']):.2f} "
-          f"speedup_bound={bound:.2f} speedup_in_order={in_order:.2f} "
-          f"load_before={load_before:.2f} load_after={load_after:.2f}")
+    print(
+        f"inputs={len(inputs)} frames={a.frames} workers={a.workers} repeats={a.repeats} "
+        f"serial_s={serial:.2f} speedup_local={local:.2f} speedup_ray={on_ray:.2f} "
+        f"speedup_local_min={min(speed['local']):.2f} speedup_ray_min={min(speed['ray']):.2f} "
+        f"speedup_bound={bound:.2f} speedup_in_order={in_order:.2f} "
+        f"load_before={load_before:.2f} load_after={load_after:.2f}"
+    )
 
 
 if __name__ == "__main__":
