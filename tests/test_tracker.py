@@ -246,3 +246,42 @@ def test_default_sampler_tracks_the_walk_closely(dyn):
     assert metrics.mpjpe(sim_j, tr.ref_feat.joints) < 60.0
     # upright: the pelvis within 4 cm of the reference's height in every frame (no crouch)
     assert np.abs(sim_j[:, 0, 2] - tr.ref_feat.joints[:, 0, 2]).max() < 0.04
+
+
+def test_flat_ankle_targets_turn_the_planted_foot_to_the_reference_foot(dyn):
+    """With the candidate's hip and knee targets and the start root, the flat ankle target puts the
+    foot box (MuJoCo's forward kinematics) at the reference foot's world orientation; the other foot
+    and every other joint keep their targets; ``keep`` adds the ankle's correction back."""
+    import mujoco
+
+    from mocon.control.tracker import flat_ankle_targets
+
+    ref = dyn.reference_states(load_deepmimic("walk", fps=30, body=load_body_model("free")))
+    t, rng = 6, np.random.default_rng(0)
+    start = ref[t - 1 : t + 1].copy()  # two start states: another root orientation than the reference's
+    start[:, 3:6] += rng.normal(0, 0.1, (2, 3))
+    corr = rng.uniform(-0.3, 0.3, (2, 3, 51))
+    target = ref[t, 6:57][None, None] + corr
+    planted = np.array([True, False])
+    flat = flat_ankle_targets(target, corr, start, ref[t], planted, keep=False)
+
+    m, d = dyn.sim.model, mujoco.MjData(dyn.sim.model)
+    foot = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "left_ankle")
+
+    def foot_rotation(state):
+        d.qpos[:] = dyn.sim.map.to_mujoco(state[None])[0][0]
+        mujoco.mj_kinematics(m, d)
+        return d.geom_xmat[foot].reshape(3, 3).copy()
+
+    want = foot_rotation(ref[t])
+    for k in range(2):
+        for j in range(3):
+            s = start[k].copy()
+            s[6:57] = flat[k, j]
+            np.testing.assert_allclose(foot_rotation(s), want, atol=1e-9)
+    changed = np.nonzero(np.abs(flat - target).max(axis=(0, 1)) > 0)[0]
+    assert len(changed) == 3 and changed[0] % 3 == 0  # one joint: the left ankle
+    kept = flat_ankle_targets(target, corr, start, ref[t], planted, keep=True)
+    np.testing.assert_allclose(kept[..., changed], flat[..., changed] + corr[..., changed])
+    with pytest.raises(MoconError, match="flat_stance_feet"):
+        TrackSettings.from_config(flat_stance_feet="level").validate()

@@ -22,6 +22,10 @@ target_lead: 0.1         # s
 # e_S 11.4 -> 9.8; seeds 2-5 as well: run 3/6 -> 2/6 (a toss-up), kick 0/6 both (seeds 2-5: 72 -> 59
 # mm); make demo (seed 0 / 1): 71.2 / 73.6 -> 66.5 / 76.6 mm, e_S 14.1 / 15.3 -> 12.7 / 13.1.
 ramp_targets: true
+# Planted feet's ankle PD targets (mocon.control.tracker.flat_ankle_targets): "none" (the reference's
+# ankle + correction), "keep" (the ankle that turns the foot to the reference foot's world orientation
+# given the candidate's hip and knee targets, + correction) or "replace" (that ankle, no correction).
+flat_stance_feet: "none"
 # Shift the reference vertically onto flat ground (mocon.control.grounding): none; clip (one shift: the
 # lowest foot point over the clip on z = 0; DeepMimic walk on FreeBody sinks 17.5 mm); stance (per
 # frame: the planted foot on z = 0, interpolated through flight). With clip, the kick's stance foot

@@ -98,6 +98,9 @@ def _pair(value: Any, name: str) -> tuple[float, float]:
     return a, b
 
 
+FLAT_FEET_MODES = ("none", "keep", "replace")  # TrackSettings.flat_stance_feet
+
+
 @dataclass
 class TrackSettings:
     """Search settings; defaults from ``config/control.yaml``."""
@@ -126,6 +129,7 @@ class TrackSettings:
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
     smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
     ramp_targets: bool = False  # PD target ramped over each frame from the previous one (else held)
+    flat_stance_feet: str = "none"  # none | keep | replace: planted feet's ankle targets (flat_ankle_targets)
 
     @classmethod
     def from_config(cls, **overrides: Any) -> TrackSettings:
@@ -155,6 +159,7 @@ class TrackSettings:
             escalate_restarts=bool(c.get("escalate_restarts", False)),
             smooth_reference=float(c["smooth_reference"]),
             ramp_targets=bool(c["ramp_targets"]),
+            flat_stance_feet=str(c.get("flat_stance_feet", "none")),
         )
         for k, v in overrides.items():
             if v is None:
@@ -178,6 +183,10 @@ class TrackSettings:
         if self.ground_reference not in GROUND_MODES:
             raise MoconError(
                 f"ground_reference must be one of {', '.join(GROUND_MODES)}, got {self.ground_reference!r}"
+            )
+        if self.flat_stance_feet not in FLAT_FEET_MODES:
+            raise MoconError(
+                f"flat_stance_feet must be one of {', '.join(FLAT_FEET_MODES)}, got {self.flat_stance_feet!r}"
             )
 
     @property
@@ -365,7 +374,12 @@ class Tracker:
         ``previous`` (K, 51) at frame ``t - 1``: the PD target ``q_bar_t = base_t + dq`` is held over
         the frame or, with ``ramp_targets``, ramped to it from ``base_{t-1} + dq_{t-1}``."""
         start = self.base_targets[t - 1][None] + previous if self.settings.ramp_targets else None
-        return self.dyn.rollout(states, self.base_targets[t][None, None] + corr, start)
+        target = self.base_targets[t][None, None] + corr
+        mode = self.settings.flat_stance_feet
+        if mode != "none" and self.planted[t].any():
+            ref, planted = self.ref_states[t], self.planted[t]
+            target = flat_ankle_targets(target, corr, states, ref, planted, mode == "keep")
+        return self.dyn.rollout(states, target, start)
 
     def step(self, beam: Beam, t: int, rng: np.random.Generator, first: bool = False) -> Beam | None:
         """Search frame ``t`` from the saved ``beam``; the next beam, or None when every candidate failed."""
@@ -588,6 +602,32 @@ def lead_targets(states: np.ndarray, lead: float) -> np.ndarray:
     w = states[:, 57 + 6 :].reshape(-1, 3)
     r = Rotation.from_rotvec(q.reshape(-1, 3)) * Rotation.from_rotvec(lead * w)
     return r.as_rotvec().reshape(q.shape)
+
+
+def flat_ankle_targets(target: np.ndarray, corr: np.ndarray, states: np.ndarray, ref_state: np.ndarray,
+                       planted: np.ndarray, keep: bool) -> np.ndarray:  # fmt: skip
+    """(K, m, 51) PD targets whose ankle of each planted foot turns the foot to the reference foot's
+    world orientation given the candidate's hip and knee targets and its start state's root:
+    ``R_ankle = (R_root R_hip R_knee)^-1 R~_foot``, plus the ankle's correction when ``keep``."""
+    from scipy.spatial.transform import Rotation as R
+
+    from mocon.body.skeleton import MOVABLE_SMPL
+
+    out = target.copy()
+    k, m, _ = target.shape
+    root = R.from_rotvec(np.repeat(states[:, 3:6], m, axis=0))
+    ref_root = R.from_rotvec(ref_state[3:6])
+    for f, (hip, knee, ankle) in enumerate(((1, 4, 7), (2, 5, 8))):
+        if not planted[f]:
+            continue
+        ih, ik, ia = (3 * MOVABLE_SMPL.index(j) for j in (hip, knee, ankle))
+        ref_q = [R.from_rotvec(ref_state[6 + i : 9 + i]) for i in (ih, ik, ia)]
+        foot = ref_root * ref_q[0] * ref_q[1] * ref_q[2]
+        chain = root * R.from_rotvec(target[..., ih : ih + 3].reshape(-1, 3))
+        chain = chain * R.from_rotvec(target[..., ik : ik + 3].reshape(-1, 3))
+        flat = (chain.inv() * foot).as_rotvec().reshape(k, m, 3)
+        out[..., ia : ia + 3] = flat + (corr[..., ia : ia + 3] if keep else 0.0)
+    return out
 
 
 def _merge(roll: Rollout, sub: Rollout, idx: np.ndarray) -> Rollout:
