@@ -25,6 +25,11 @@ ramp_targets: true
 # Planted feet's ankle PD targets (mocon.control.tracker.flat_ankle_targets): "none" (the reference's
 # ankle + correction), "keep" (the ankle that turns the foot to the reference foot's world orientation
 # given the candidate's hip and knee targets, + correction) or "replace" (that ankle, no correction).
+# The tracked walk's stance feet stand on an edge or a corner (1-2 box corners within 5 mm of the
+# floor), sliding 0.46-0.51 m/s. Uniform, N=1000, K=20, 2 trials (walk / run / jump / kick / punch;
+# frames reached where 0/2; skating): none 22.7 mm 0.91 / 2/2 59.6 / 32 of 54 / 37 of 47 / 2/2 29.3;
+# keep 19.7 mm 0.83 / 1/2 60.8 / 26 / 28 / 2/2 31.8 (skating 0.97-1.00 on the others); replace
+# 36.8 mm 0.79 / 0/2 (16 of 25). Only the walk gains.
 flat_stance_feet: "none"
 # Shift the reference vertically onto flat ground (mocon.control.grounding): none; clip (one shift: the
 # lowest foot point over the clip on z = 0; DeepMimic walk on FreeBody sinks 17.5 mm); stance (per
