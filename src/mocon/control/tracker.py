@@ -37,7 +37,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from mocon import config
-from mocon.body.skeleton import ANKLES, NUM_ACTUATED_DOF, NUM_KEYPOINTS
+from mocon.body.skeleton import ANKLES, MOVABLE_SMPL, NUM_ACTUATED_DOF, NUM_KEYPOINTS, PARENTS
 from mocon.control.grounding import MODES as GROUND_MODES
 from mocon.control.grounding import (
     ground_states,
@@ -611,16 +611,15 @@ def flat_ankle_targets(target: np.ndarray, corr: np.ndarray, states: np.ndarray,
     ``R_ankle = (R_root R_hip R_knee)^-1 R~_foot``, plus the ankle's correction when ``keep``."""
     from scipy.spatial.transform import Rotation as R
 
-    from mocon.body.skeleton import MOVABLE_SMPL
-
     out = target.copy()
     k, m, _ = target.shape
     root = R.from_rotvec(np.repeat(states[:, 3:6], m, axis=0))
     ref_root = R.from_rotvec(ref_state[3:6])
-    for f, (hip, knee, ankle) in enumerate(((1, 4, 7), (2, 5, 8))):
+    for f, ankle in enumerate(ANKLES):
         if not planted[f]:
             continue
-        ih, ik, ia = (3 * MOVABLE_SMPL.index(j) for j in (hip, knee, ankle))
+        knee = PARENTS[ankle]
+        ih, ik, ia = (3 * MOVABLE_SMPL.index(j) for j in (PARENTS[knee], knee, ankle))
         ref_q = [R.from_rotvec(ref_state[6 + i : 9 + i]) for i in (ih, ik, ia)]
         foot = ref_root * ref_q[0] * ref_q[1] * ref_q[2]
         chain = root * R.from_rotvec(target[..., ih : ih + 3].reshape(-1, 3))
