@@ -135,11 +135,12 @@ def main() -> None:
     print(f"{len(inputs)} inputs x {a.frames} frames, N={a.n} K={a.k}, {a.repeats} round(s): serial "
           f"{serial:.1f} s (median), {a.workers} local workers {local:.2f}x, Ray on {a.workers} CPUs "
           f"{on_ray:.2f}x (medians of each round's ratio; rounds: {rounds}); same results")  # fmt: skip
-    jobs = [float(np.median(c)) for c in zip(*per_input["serial"], strict=True)]
+    # each input's median seconds over the rounds, per mode
+    median = {m: [float(np.median(c)) for c in zip(*per_input[m], strict=True)] for m in MODES}
+    jobs = median["serial"]
     bound = sum(jobs) / best_makespan(jobs, a.workers)
     in_order = sum(jobs) / in_order_makespan(jobs, a.workers)
-    for mode in MODES:
-        secs = [float(np.median(c)) for c in zip(*per_input[mode], strict=True)]
+    for mode, secs in median.items():
         per = ", ".join(f"{p.stem} {j:.1f}" for p, j in zip(inputs, secs, strict=True))
         print(f"{mode} seconds per input (median): {per} (sum {sum(secs):.1f})")
     print(
