@@ -101,16 +101,19 @@ def test_detect_video(tmp_path):
     assert track.num_frames == 30 and track.fps == 10.0 and (track.width, track.height) == (768, 576)
     conf = track.keypoints[..., 2]
     seen = (conf > 0).any(axis=1)
-    assert seen.sum() >= 27, seen  # the pedestrians are small: found through the tiled search
+    # the pedestrians are small: found through the tiled search; the one followed is hidden behind the
+    # lamp-post sign for a few frames (~19-22), which then have no person
+    assert seen.sum() >= 24, seen
+    assert not seen[19:23].all(), seen
     for kp in track.keypoints[seen]:
         _check_person(kp, 768, 576, min_confident=12)
-    # The person found first is followed while in view: their keypoint centre moves smoothly (a walker
-    # covers ~5 px per frame here). Hidden behind the lamp-post sign (frame ~18), the track picks up
-    # another pedestrian, so only most steps, not all, are small.
+    # The person found first is followed throughout: their keypoint centre moves at walking pace (~5-8
+    # px per frame here), also across the frames they were hidden. Before the track waited for them,
+    # it took the man standing ~60 px beside the sign at frame 19.
+    frames = np.flatnonzero(seen)
     centre = np.array([kp[kp[:, 2] > 0.5, :2].mean(axis=0) for kp in track.keypoints[seen]])
-    steps = np.linalg.norm(np.diff(centre, axis=0), axis=1)
-    assert (steps[:15] < 10).all(), steps
-    assert (steps < 10).mean() > 0.8, steps
+    steps = np.linalg.norm(np.diff(centre, axis=0), axis=1) / np.diff(frames)
+    assert (steps < 10).all(), steps
 
 
 def test_detect_folder_of_images(tmp_path):

@@ -11,8 +11,15 @@ image) has no person at full size, square tiles of half the short side, overlapp
 searched and the person found with the highest mean confidence is taken. In a video that person is then
 followed in a square window around them (2.5 times their bounding box, at least half the short side),
 re-centred every frame, with BlazePose in tracking mode (``static_image_mode=False``,
-``smooth_landmarks=True``) on the window; when they are lost, the next frame searches again (so the
-track may switch to another person). Images are processed independently (``static_image_mode=True``).
+``smooth_landmarks=True``) on the window. When they are lost (hidden behind something, or BlazePose
+lets go), the next frames search again but keep only a person whose centre is within
+:data:`REACQUIRE_GATE` of the lost one's bounding-box side from where they would be, walking on at
+their last velocity (``c_pred = c_last + v (n + 1)`` after ``n`` frames without them; ``v`` smoothed
+over the frames they were followed); frames where no such person is found have no person. Only after
+:data:`REACQUIRE_SECONDS` without them may the track take whoever is found (on opencv-doc's
+``vtest.avi`` the walker hidden behind the lamp-post sign at frame 18 was replaced by the man standing
+60 px beside it, and later by a third pedestrian). Images are processed independently
+(``static_image_mode=True``).
 
 MediaPipe's C++ side (TensorFlow Lite, absl logging) writes INFO / W lines straight to file descriptor 2
 ("Created TensorFlow Lite XNNPACK delegate", "Feedback manager requires ...", "Using NORM_RECT ..."),
@@ -46,6 +53,9 @@ IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 BLAZEPOSE_TO_COCO17: tuple[int, ...] = (0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28)
 WINDOW_INPUT = 384  # side in pixels that a window or tile is resized to before BlazePose sees it
 WINDOW_SCALE = 2.5  # window side / the person's bounding-box side
+REACQUIRE_GATE = 0.5  # a lost person is found again within this many of their box sides of the prediction
+REACQUIRE_SECONDS = 1.0  # after this long without them, the track may take another person
+VELOCITY_SMOOTHING = 0.5  # weight of the newest frame-to-frame centre step in the velocity estimate
 
 
 def _backend() -> tuple[Any, Any]:
@@ -156,7 +166,7 @@ def _tiles(width: int, height: int) -> list[_Window]:
 class _Detector:
     """BlazePose on full frames, windows and tiles, mapping the landmarks back to image pixels."""
 
-    def __init__(self, tracking: bool, min_confidence: float = 0.5) -> None:
+    def __init__(self, tracking: bool, min_confidence: float = 0.5, fps: float = DEFAULT_FPS) -> None:
         self.mp, self.cv2 = _backend()
         self.tracking = tracking
         self.min_confidence = min_confidence
@@ -164,6 +174,12 @@ class _Detector:
         self._track: Any = None  # tracking-mode Pose on the current window
         self._win: _Window | None = None
         self._side = 0.0
+        # the person followed: last bounding box (centre x, centre y, side), velocity (px per frame),
+        # frames since they were last seen; a lost one is looked for near c_last + v (missed + 1)
+        self._last: tuple[float, float, float] | None = None
+        self._vel = np.zeros(2)
+        self._missed = 0
+        self._patience = max(1, math.ceil(REACQUIRE_SECONDS * fps))
 
     def _pose(self, static: bool) -> Any:
         return self.mp.solutions.pose.Pose(
@@ -192,16 +208,27 @@ class _Detector:
             return None
         return _landmarks_to_coco(res.pose_landmarks, win.x0, win.y0, win.side, win.side)
 
-    def search(self, rgb: np.ndarray) -> np.ndarray | None:
-        """The person in the full frame, else the most confident one over the tiles (static mode)."""
+    def search(self, rgb: np.ndarray, near: tuple[float, float, float] | None = None) -> np.ndarray | None:
+        """The person in the full frame, else the most confident one over the tiles (static mode).
+
+        ``near`` (x, y, gate): only a person whose bounding-box centre is within ``gate`` pixels of (x, y).
+        """
+
+        def ok(kp: np.ndarray | None) -> bool:
+            if kp is None or near is None:
+                return kp is not None
+            box = _bbox(kp)
+            return box is not None and math.hypot(box[0] - near[0], box[1] - near[1]) <= near[2]
+
         kp = self._run(self._static, rgb, None)
+        kp = kp if ok(kp) else None
         if kp is not None and kp[:, 2].mean() >= 0.5:
             return kp
         h, w = rgb.shape[:2]
         best = kp
         for tile in _tiles(w, h):
             cand = self._run(self._static, rgb, tile)
-            if cand is not None and (best is None or cand[:, 2].mean() > best[:, 2].mean()):
+            if ok(cand) and (best is None or cand[:, 2].mean() > best[:, 2].mean()):
                 best = cand
         return best
 
@@ -223,18 +250,40 @@ class _Detector:
         if self._win is not None:
             kp = self._run(self._track, rgb, self._win)
             if kp is not None and self._follow(kp, w, h):
-                return kp
+                return self._seen(kp)
             self._lost()
-        kp = self.search(rgb)
+        kp = self.search(rgb, self._prediction())
         if kp is None:
+            self._missed += 1
             return None
         # A fresh tracker on the window around the person found, seeded by running it on this frame.
         if self._follow(kp, w, h):
             self._track = self._pose(static=False)
             seeded = self._run(self._track, rgb, self._win)
             if seeded is not None and self._follow(seeded, w, h):
-                return seeded
+                return self._seen(seeded)
             self._lost()
+        return self._seen(kp)
+
+    def _prediction(self) -> tuple[float, float, float] | None:
+        """(x, y, gate) where the lost person would be now, or None when anyone may be taken (nobody
+        followed yet, or lost for longer than :data:`REACQUIRE_SECONDS`)."""
+        if self._last is None or self._missed >= self._patience:
+            return None
+        x, y, side = self._last
+        step = self._vel * (self._missed + 1)
+        return x + float(step[0]), y + float(step[1]), REACQUIRE_GATE * side
+
+    def _seen(self, kp: np.ndarray) -> np.ndarray:
+        """Remember where the person followed is (and how fast they move); returns ``kp``."""
+        box = _bbox(kp)
+        if box is not None:
+            if self._last is not None and self._missed < self._patience:
+                step = (np.array(box[:2]) - np.array(self._last[:2])) / (self._missed + 1)
+                self._vel = (1 - VELOCITY_SMOOTHING) * self._vel + VELOCITY_SMOOTHING * step
+            else:
+                self._vel = np.zeros(2)
+            self._last, self._missed = box, 0
         return kp
 
     def _lost(self) -> None:
@@ -338,7 +387,7 @@ def _detect(
         frames = (_read_image(cv2, f) for f in names)
         fps, total = fps or DEFAULT_FPS, len(names)
     tracking = is_video if static is None else not static
-    detector = _Detector(tracking=tracking, min_confidence=min_confidence)
+    detector = _Detector(tracking=tracking, min_confidence=min_confidence, fps=fps)
     rows: list[np.ndarray] = []
     size: tuple[int, int] | None = None
     bar = None
