@@ -19,6 +19,9 @@ properties:
   pybullet_num_substeps: 2
 
 # root: not in the paper's table; it carries the remaining mass so the total is 53.5 kg.
+# In the tracked jump's push-off the ankles' flexion motors are at their 100 N m limit in 40-45% of the
+# control steps (knees at ~37% of theirs); 150 N m ankles reached 34 of 54 frames against 32 (2 trials):
+# the table's limits stay.
 joints:
   root:          {type: free,     geometry: sphere,  mass: 5.0, kp: null, kd: null, force_limit: null}
   lower_neck:    {type: revolute, geometry: capsule, mass: 0.5, kp: 200, kd: 20, force_limit: 100}
@@ -82,6 +85,10 @@ mujoco:
   armature: 0.01
   # Contacts. Restitution 0 = critically damped soft contact (dampratio 1, no bounce); time constant
   # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.
+  # solref 0.01 (stiffer; the tracked walk's stance foot bounces between 0 and 2.2 body weights of
+  # normal force every ~3 frames): walk 29.7 mm, skating 0.92, run 2/2 66.6 mm, skating 0.75 (uniform,
+  # N=1000, K=20, 2 trials; 0.02: 22.7 / 0.91, 59.6 / 0.85). PyBullet (the paper's simulator, the same
+  # tracker, 1 trial) skates as well: walk 32.4 mm, skating 0.76: the sliding comes from the control.
   solref: [0.02, 1.0]
   solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
   # condim 6: sliding + torsional + rolling friction. In MuJoCo's elliptic cone the rolling torque

@@ -45,6 +45,10 @@ grounding:
 # mm supported). Uniform, N=1000, K=20, 2 trials (bench/fidelity.py), false -> true: walk 23.2 -> 22.7
 # mm; run 0/2 (72.8 mm) -> 2/2 (59.6); jump 0/2 both (30 -> 33 of 54 frames); kick 0/2 -> 1/2; punch
 # 31.2 -> 30.5 mm; make demo (earlier fit) 72.5 -> 69.3 mm, e_S 13.1 -> 11.4, 1 -> 2 of 2 trials.
+# Also measured (2 trials, walk / run): levelling the planted reference feet on their boxes (the walk
+# stands on the toe edge through its stance, 4-16 deg toe-down; the ankle turned by the least rotation
+# that makes the sole level while the foot is near the ground, slow and tilted < 15-30 deg) 30.7 mm,
+# skating 0.94 / 0/2 (20 of 25 frames): not taken.
 support_feet: true
 support:
   height: [0.03, 0.06]   # m: a foot's lowest point this close to the ground is moved fully / not at all
@@ -95,7 +99,11 @@ weights:
   # 2/2 33.3 -> 2/2 25.5 mm, e_S 9.5 -> 8.5; run 0/2 78 -> 2/2 78; jump 0/2 56 -> 0/2 57; kick 0/2
   # 103 -> 0/2 89; punch 2/2 55 -> 2/2 33 mm.
   tra_root: 5.0
-  # sum over reference-planted feet of ||dj_xy||^2, ankle and toes, over the frame (m^2; ours)
+  # sum over reference-planted feet of ||dj_xy||^2, ankle and toes, over the frame (m^2; ours).
+  # Uniform, N=1000, K=20, 2 trials (walk / run): 0: 22.7 mm, skating 0.91 / 2/2 59.6 mm; 300: 27.6,
+  # 0.86 / 0/2 (16 of 25 frames); 3000: 42.0, 0.67 / 1/2 77 mm: less sliding only for a worse pose.
+  # (A root angular-velocity term ||w_0 - w~_0||^2 at 0.1 / 1: jump 34 / 31 of 54 frames, kick 36 / 28
+  # of 47, against 32 and 37 without: not added.)
   foot_slide: 0.0
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
@@ -115,6 +123,8 @@ samplers:
   # Narrower leg widths do not stop the stance feet sliding (walk / run, 2 trials): these 22.7 mm, run
   # 2/2 59.6, skating 0.91 / 0.85; ankles half (0.3 0.2 0.1) 26.1, run 0/2, 0.93 / 0.82; ankles a
   # quarter 28.6, run 0/2, 0.90 / 0.68; hip abduction half (z 0.3) 24.4, run 0/2, 0.92 / 0.88.
+  # Knees 0.4 (the jump's and run's push-off fall short: root 12 cm below the jump's apex): walk 21.9,
+  # run 2/2 59.9, jump 0/2 (34 of 54 frames): no gain.
   widths:
     left_hip:       [0.8, 0.2, 0.6]
     left_knee:      [0.2, 0.0, 0.0]
