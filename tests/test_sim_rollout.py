@@ -6,7 +6,7 @@ from mocon.body.skeleton import END_EFFECTORS
 from mocon.character import build_character
 from mocon.errors import MoconError
 from mocon.sim import Simulator
-from mocon.sim.rollout import substep_targets
+from mocon.sim.rollout import geodesic_ctrl, substep_targets
 
 
 @pytest.fixture(scope="module")
@@ -105,3 +105,53 @@ def test_bad_shapes_are_refused(sim):
         sim.frame(np.zeros((2, 100)), np.zeros((3, 51)))
     with pytest.raises(MoconError):
         sim.frame(_starts(sim), np.zeros((3, 50)))
+
+
+def test_geodesic_ctrl_turns_the_start_pose_onto_the_target():
+    """c - theta_0 is the local rotation from the start pose to the target: R(theta_0) exp(c - theta_0)
+    = R(theta_bar) for every joint and control step, also at the large angles of hanging arms."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(3)
+    start = rng.uniform(-1.2, 1.2, size=(4, 51))
+    target = start[:, None] + rng.normal(scale=0.4, size=(4, 8, 51))
+    c = geodesic_ctrl(target, start)
+    theta0 = np.broadcast_to(start[:, None], target.shape).reshape(-1, 3)
+    turned = Rotation.from_rotvec(theta0) * Rotation.from_rotvec(c.reshape(-1, 3) - theta0)
+    want = Rotation.from_rotvec(target.reshape(-1, 3))
+    assert np.allclose((turned.inv() * want).magnitude(), 0.0, atol=1e-9)
+    # the rotation-vector difference is not that rotation at these angles
+    assert np.abs(c - target).max() > 0.1
+
+
+def test_geodesic_pd_pushes_a_joint_along_its_local_error():
+    """MuJoCo's ball-joint position actuator with the geodesic control applies its torque along the
+    local rotation error (the joint's own frame); with the plain target rotation vector it is tens of
+    degrees off when the joint is far from its rest (an arm hanging from the T-pose)."""
+    import mujoco
+    from scipy.spatial.transform import Rotation
+
+    from mocon.body.skeleton import MOVABLE_JOINTS
+
+    character = build_character(load_body_model("free"))
+    with Simulator(character, nthread=0) as sim:
+        m = sim.model
+        d = mujoco.MjData(m)
+        state = sim.standing_state()
+        j = [i for i, jt in enumerate(MOVABLE_JOINTS) if jt.name == "right_shoulder"][0]
+        pose = np.array([0.3, 0.2, 1.4])  # arm down and forward
+        state[6 + 3 * j : 9 + 3 * j] = pose
+        local = np.array([0.0, 0.3, 0.0])  # the error in the joint's frame
+        target = state[6:57].copy()
+        target[3 * j : 3 * j + 3] = (Rotation.from_rotvec(pose) * Rotation.from_rotvec(local)).as_rotvec()
+        angles = {}
+        for name, ctrl in (("rotvec", target), ("geodesic", geodesic_ctrl(target[None], state[6:57])[0])):
+            qpos, qvel = sim.map.to_mujoco(state)
+            d.qpos[:], d.qvel[:] = qpos, qvel
+            d.ctrl[:] = ctrl
+            mujoco.mj_forward(m, d)
+            tau = d.actuator_force[3 * j : 3 * j + 3]
+            cos = tau @ local / (np.linalg.norm(tau) * np.linalg.norm(local))
+            angles[name] = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+        assert angles["geodesic"] < 1.0, angles
+        assert angles["rotvec"] > 20.0, angles

@@ -83,6 +83,14 @@ mujoco:
   # walk + kick, uniform, N=200, K=10, 3 trials: armature 0.001 0.91 / 0.34 s per frame (invalid
   # rollouts redrawn), 0.003 0.21 s, 0.01 0.09 s and the best MPJPE (walk 48 mm against 58 / 53).
   armature: 0.01
+  # The PD error of the ball joints' position actuators (mocon.sim.rollout.geodesic_ctrl): "rotvec"
+  # (MuJoCo's: target rotation vector minus the joint's) or "geodesic" (the local rotation to the
+  # target at the frame's start, as a spherical-joint PD means). On the tracked run the rotvec error
+  # points 25-50 deg away from the local one at the shoulders (|theta| 1-1.7 rad). Uniform, N=1000,
+  # K=20, 2 trials (walk / run / jump / kick / punch; frames reached where 0/2): rotvec 22.7 mm / 2/2
+  # 59.6 / 32 of 54 / 37 of 47 / 2/2 29.3; geodesic 24.1 / 1/2 82.4 / 30 / 38 / 2/2 27.9 (0 restarts
+  # against 1.5): no gain with the widths and weights tuned on rotvec, so rotvec stays.
+  pd_error: rotvec
   # Contacts. Restitution 0 = critically damped soft contact (dampratio 1, no bounce); time constant
   # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.
   # solref 0.01 (stiffer; the tracked walk's stance foot bounces between 0 and 2.2 body weights of

@@ -30,11 +30,12 @@ from typing import Any
 import mujoco
 import numpy as np
 from mujoco import rollout as mj_rollout
+from scipy.spatial.transform import Rotation
 
 from mocon.body.skeleton import END_EFFECTORS, FEET, JOINT_NAMES, NUM_JOINTS
 from mocon.errors import MoconError
 from mocon.sim.mjcf import character_mjcf
-from mocon.sim.state import STATE_DIM, StateMap, quat_to_matrix
+from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
 
@@ -156,6 +157,35 @@ def frame_args(states: Any, targets: Any, nu: int) -> tuple[np.ndarray, np.ndarr
     return s, t
 
 
+PD_ERRORS = ("rotvec", "geodesic")  # config/character.yaml mujoco.pd_error
+
+
+def geodesic_ctrl(ctrl: np.ndarray, start_pose: np.ndarray) -> np.ndarray:
+    """Ball-joint controls (..., S, 51) whose PD error at the frame's start is the local rotation error.
+
+    MuJoCo's position actuator on a ball joint acts on the joint's rotation vector ``theta = log(q)``,
+    ``tau = Kp (c - theta) - Kd w`` per axis. The PD meant for a target ``q_bar`` (the paper's PyBullet
+    spherical joints) is ``tau = Kp log(q^-1 q_bar) - Kd w``, the rotation from the joint to its target in
+    the joint's own (child) frame, where ``w`` lives too. With ``c = log(q_bar)`` the two differ by the
+    inverse right Jacobian of ``log`` at ``theta``, ``log(q exp(d)) ~ theta + J_r^-1(theta) d`` with
+    ``J_r^-1 = I + [theta]x / 2 + ...``: for ``|theta|`` of 1-1.7 rad (arms hanging from the T-pose rest,
+    bent elbows and knees) the torque points 25-50 deg away from the error (the tracked run's shoulders),
+    a non-conservative stiffness. Here
+
+        c_s = theta_0 + log(R(theta_0)^T R(theta_bar_s)),
+
+    ``theta_0`` the joint's pose at the frame's start (``start_pose``, (..., 51)), for every control step
+    ``s``: the torque is the geodesic one at the start of the frame and off only by the distortion of the
+    frame's own motion ``theta(t) - theta_0`` after it.
+    """
+    c = np.asarray(ctrl, dtype=np.float64)
+    lead = c.shape[:-1]
+    theta0 = np.broadcast_to(np.asarray(start_pose, dtype=np.float64)[..., None, :], c.shape).reshape(-1, 3)
+    theta0 = np.array(theta0)  # scipy needs a writable array
+    local = (Rotation.from_rotvec(theta0).inv() * Rotation.from_rotvec(c.reshape(-1, 3))).as_rotvec()
+    return (theta0 + local).reshape(lead + (c.shape[-1],))
+
+
 def substep_targets(targets: np.ndarray, start_targets: np.ndarray | None, substeps: int) -> np.ndarray:
     """The PD target of every control step of a frame, (K, N, substeps, nu), from the frame's targets
     (K, N, nu): held for the whole frame (``start_targets`` None, the paper's piecewise-constant
@@ -221,6 +251,10 @@ class Simulator:
         mj = conf["mujoco"]
         self.max_root_speed = float(mj["max_root_speed"])
         self.max_joint_speed = float(mj["max_joint_speed"])
+        self.pd_error = str(mj["pd_error"])
+        if self.pd_error not in PD_ERRORS:
+            raise MoconError(f"character.yaml mujoco.pd_error must be one of {', '.join(PD_ERRORS)}, "
+                             f"got {self.pd_error!r}")  # fmt: skip
         self.touch_threshold = float(mj["touch_threshold"])
         self.map = StateMap(self.model)
         self.kin = Kinematics(self.model)
@@ -289,6 +323,8 @@ class Simulator:
         b = k * n
         init = np.repeat(self.full_state(s), n, axis=0)
         ctrl = substep_targets(t, start_targets, self.substeps).reshape(b, self.substeps, self.model.nu)
+        if self.pd_error == "geodesic":
+            ctrl = geodesic_ctrl(ctrl, np.repeat(s[:, 6:Q_DIM], n, axis=0))
         ctrl = np.ascontiguousarray(ctrl)
         ws = (
             np.zeros((b, self.model.nv))
@@ -349,6 +385,9 @@ class Simulator:
         d = mujoco.MjData(self.model)
         mujoco.mj_setState(self.model, d, self.full_state(np.asarray(state)), _FULL)
         d.qacc_warmstart[:] = 0.0 if warmstart is None else warmstart
+        target = np.asarray(target, dtype=np.float64)
+        if self.pd_error == "geodesic":
+            target = geodesic_ctrl(target[None], np.asarray(state, dtype=np.float64)[6:Q_DIM])[0]
         d.ctrl[:] = target
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, d)
