@@ -98,6 +98,9 @@ mujoco:
   # N=1000, K=20, 2 trials; 0.02: 22.7 / 0.91, 59.6 / 0.85). PyBullet (the paper's simulator, the same
   # tracker, 1 trial) skates as well: walk 32.4 mm, skating 0.76: the sliding comes from the control.
   solref: [0.02, 1.0]
+  # solimp [0.99, 0.999, ...] (10x less soft-contact slip for a pushed box): walk 49.5 mm, skating
+  # 0.92, run 2/2 62.8 mm at 3.5 s per frame (2 trials); noslip_iterations 5: walk 36.4 mm, skating
+  # 0.83 (1 trial). The stance feet's sliding is not the contact's softness.
   solimp: [0.9, 0.95, 0.001, 0.5, 2.0]
   # condim 6: sliding + torsional + rolling friction. In MuJoCo's elliptic cone the rolling torque
   # shares the cone with sliding: on the tracked walk a stance foot carried 1056 N m of rolling

@@ -170,6 +170,6 @@ fall:
 drift:
   max_root_distance: 0.5 # m, horizontal distance of the root to the reference root
 restart_back: 5          # frames
-max_restarts: 10         # per trial
+max_restarts: 10         # per trial (30: the jump still 0/2, 28 of 54 frames, 44.1 mm)
 trials: 1
 checkpoint_every: 5      # frames between beam checkpoints of `mocon track`
