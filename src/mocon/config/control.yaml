@@ -22,6 +22,9 @@ target_lead: 0.1         # s
 # e_S 11.4 -> 9.8; seeds 2-5 as well: run 3/6 -> 2/6 (a toss-up), kick 0/6 both (seeds 2-5: 72 -> 59
 # mm); make demo (seed 0 / 1): 71.2 / 73.6 -> 66.5 / 76.6 mm, e_S 14.1 / 15.3 -> 12.7 / 13.1.
 ramp_targets: true
+# (Keeping each sampled correction for 3 frames, as the public SamCon samples at 10 Hz, each saved
+# state rolled on with its correction in between: walk 67.8 mm, run 0/2 (16 of 25 frames), uniform,
+# N=1000, K=20, 2 trials: not kept.)
 # Planted feet's ankle PD targets (mocon.control.tracker.flat_ankle_targets): "none" (the reference's
 # ankle + correction), "keep" (the ankle that turns the foot to the reference foot's world orientation
 # given the candidate's hip and knee targets, + correction) or "replace" (that ankle, no correction).
