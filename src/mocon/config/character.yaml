@@ -89,7 +89,8 @@ mujoco:
   # points 25-50 deg away from the local one at the shoulders (|theta| 1-1.7 rad). Uniform, N=1000,
   # K=20, 2 trials (walk / run / jump / kick / punch; frames reached where 0/2): rotvec 22.7 mm / 2/2
   # 59.6 / 32 of 54 / 37 of 47 / 2/2 29.3; geodesic 24.1 / 1/2 82.4 / 30 / 38 / 2/2 27.9 (0 restarts
-  # against 1.5): no gain with the widths and weights tuned on rotvec, so rotvec stays.
+  # against 1.5); 10 trials, walk / run: rotvec 10/10 24.0 mm / 6/10 58.8 mm, geodesic 10/10 22.9 /
+  # 6/10 66.1: no gain with the widths and weights tuned on rotvec, so rotvec stays.
   pd_error: rotvec
   # Contacts. Restitution 0 = critically damped soft contact (dampratio 1, no bounce); time constant
   # 0.02 s = ~5 control steps (MuJoCo needs >= 2 dt). solimp is MuJoCo's default.
