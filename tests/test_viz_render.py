@@ -57,6 +57,15 @@ def test_frame_rate_and_lengths(char, walk):
     assert n == 2 and len(list(frames)) == 2
 
 
+def test_a_physical_motion_that_ended_early_is_labelled_so():
+    """A failed track is shorter than the reference: past its end the physical panel says when it ended
+    instead of counting time on a frozen pose."""
+    assert render.physical_label(2, 26, 30.0) == "physical   0.07 s"
+    assert render.physical_label(25, 26, 30.0) == "physical   0.83 s"
+    assert render.physical_label(26, 26, 30.0) == "physical  track ended at 0.83 s"
+    assert render.physical_label(72, 26, 30.0) == "physical  track ended at 0.83 s"
+
+
 def test_video_overlay_through_the_capture_camera(tmp_path, char, walk):
     cam = Camera.look_at((0.6, -3.5, 1.0), (walk.trans[0, 0], walk.trans[0, 1], 0.8), 240, 180)
     video = np.full((4, 180, 240, 3), 200, np.uint8)

@@ -23,7 +23,8 @@ kinematically by setting ``qpos`` (the motion's poses through :func:`mocon.sim.s
 ghost is the reference's geoms added to the physical scene (``mjv_addGeoms``) and recoloured.
 
 Timeline. Both motions are resampled to ``fps`` (default: the reference's); the video is ``max`` of
-their lengths (the shorter one holds its last frame), cut to the time the video covers when one is
+their lengths (the shorter one holds its last frame; a physical motion that ended early, a failed
+track, is labelled so in its panels), cut to the time the video covers when one is
 given. Video frames are matched by time: video frame ``k`` is at ``k / video_fps`` (the file's frame
 rate, or ``fps`` for frames given as arrays), and output frame ``i`` at ``i / fps`` shows the latest
 video frame at or before that time (so both start together). The MP4 is H.264 (``yuv420p``,
@@ -401,6 +402,14 @@ def _label(img: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(pil)
 
 
+def physical_label(i: int, n_physical: int, fps: float) -> str:
+    """The physical panel's label at output frame ``i``: its time, or, past the physical motion's
+    ``n_physical`` frames (a track that failed), when it ended (the panel holds its last pose)."""
+    if i < n_physical:
+        return f"physical  {i / fps:5.2f} s"
+    return f"physical  track ended at {(n_physical - 1) / fps:.2f} s"
+
+
 def _as_frames(video_frames: Any) -> tuple[Iterator[np.ndarray], int | None, float | None]:
     """(frames, count or None, frame rate or None) of a video file, array or iterable of frames."""
     if isinstance(video_frames, (str, os.PathLike)):
@@ -512,11 +521,12 @@ def render_frames(
                             return
                     small = _resize(np.asarray(frame, dtype=np.uint8)[..., :3], vid_w, height)
                     img = scene.render_overlay(small, camera, overlay_alpha)
-                    panels.append(_label(img, "video + physical") if labels else img)
+                    tag = "video + physical" + (" (track ended)" if i >= len(q_phys) else "")
+                    panels.append(_label(img, tag) if labels else img)
                 img = scene.render_3d(width, height, look_ref[ir], view, "reference")
                 panels.append(_label(img, "reference (kinematic)") if labels else img)
                 img = scene.render_3d(width, height, look_phys[ip], view, "physical")
-                panels.append(_label(img, f"physical  {i / fps:5.2f} s") if labels else img)
+                panels.append(_label(img, physical_label(i, len(q_phys), fps)) if labels else img)
                 yield np.concatenate(panels, axis=1)
         finally:
             scene.close()
