@@ -265,10 +265,15 @@ class _Detector:
             self._lost()
         return self._seen(kp)
 
+    @property
+    def _following(self) -> bool:
+        """Whether the person last seen is still looked for (lost for less than REACQUIRE_SECONDS)."""
+        return self._missed < self._patience
+
     def _prediction(self) -> tuple[float, float, float] | None:
         """(x, y, gate) where the lost person would be now, or None when anyone may be taken (nobody
         followed yet, or lost for longer than :data:`REACQUIRE_SECONDS`)."""
-        if self._last is None or self._missed >= self._patience:
+        if self._last is None or not self._following:
             return None
         x, y, side = self._last
         step = self._vel * (self._missed + 1)
@@ -278,7 +283,7 @@ class _Detector:
         """Remember where the person followed is (and how fast they move); returns ``kp``."""
         box = _bbox(kp)
         if box is not None:
-            if self._last is not None and self._missed < self._patience:
+            if self._last is not None and self._following:
                 step = (np.array(box[:2]) - np.array(self._last[:2])) / (self._missed + 1)
                 self._vel = (1 - VELOCITY_SMOOTHING) * self._vel + VELOCITY_SMOOTHING * step
             else:

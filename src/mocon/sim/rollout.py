@@ -323,9 +323,7 @@ class Simulator:
         b = k * n
         init = np.repeat(self.full_state(s), n, axis=0)
         ctrl = substep_targets(t, start_targets, self.substeps).reshape(b, self.substeps, self.model.nu)
-        if self.pd_error == "geodesic":
-            ctrl = geodesic_ctrl(ctrl, np.repeat(s[:, 6:Q_DIM], n, axis=0))
-        ctrl = np.ascontiguousarray(ctrl)
+        ctrl = np.ascontiguousarray(self._pd_ctrl(ctrl, np.repeat(s[:, 6:Q_DIM], n, axis=0)))
         ws = (
             np.zeros((b, self.model.nv))
             if warmstart is None
@@ -346,6 +344,11 @@ class Simulator:
             chunk_size=chunk_size,
         )
         return self._frame_batch(state_out, sensor_out, k, n)
+
+    def _pd_ctrl(self, ctrl: np.ndarray, start_pose: np.ndarray) -> np.ndarray:
+        """The actuators' controls (..., S, nu) for PD targets ``ctrl`` from joint poses ``start_pose``
+        (..., 51) at the frame's start, per ``mujoco.pd_error`` (:func:`geodesic_ctrl`)."""
+        return geodesic_ctrl(ctrl, start_pose) if self.pd_error == "geodesic" else ctrl
 
     def _buffers(self, b: int) -> tuple[np.ndarray, np.ndarray]:
         if b not in self._buf:
@@ -385,10 +388,7 @@ class Simulator:
         d = mujoco.MjData(self.model)
         mujoco.mj_setState(self.model, d, self.full_state(np.asarray(state)), _FULL)
         d.qacc_warmstart[:] = 0.0 if warmstart is None else warmstart
-        target = np.asarray(target, dtype=np.float64)
-        if self.pd_error == "geodesic":
-            target = geodesic_ctrl(target[None], np.asarray(state, dtype=np.float64)[6:Q_DIM])[0]
-        d.ctrl[:] = target
+        d.ctrl[:] = self._pd_ctrl(np.asarray(target, dtype=np.float64)[None], np.asarray(state)[6:Q_DIM])[0]
         for _ in range(self.substeps):
             mujoco.mj_step(self.model, d)
         out = np.empty(self.nstate)
