@@ -9,7 +9,8 @@ Each clip (DeepMimic, retargeted onto FreeBody, or a FreeBody motion file ``.npz
 captures ``scripts/fetch_real_motion.py`` writes; prepared as the tracker prepares a reference: 30 Hz,
 stance grounding) is tracked ``--trials`` times per sampler with seeds seed, seed+1, ... Per clip and
 sampler: success over the trials; over the successful trials (all trials when none succeeded) the mean
-root-relative MPJPE against the clip (mm), e_S (mm/frame), foot skating (share of contact frame pairs
+root-relative MPJPE against the clip (mm), world MPJPE (W-MPJPE: no root alignment, so a body that
+drifts off the clip's path counts), e_S (mm/frame), e_fz (foot height error, mm), foot skating (share of contact frame pairs
 sliding faster than 0.1 m/s) beside the clip's own, ground penetration (mean depth of the lowest
 foot-box point below the floor, mm), seconds per frame and restarts per trial; frames: the mean over
 the trials of the frames reached. Timings are per sampler on the same machine in the same run; compare
@@ -57,6 +58,8 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
         rows.append({
             "success": float(r.success),
             "mpjpe": metrics.mpjpe(sim_j, ref_j),
+            "w_mpjpe": metrics.mpjpe(sim_j, ref_j, root=None),
+            "e_fz": metrics.foot_height_error(sim_j, ref_j),
             "e_s": metrics.smoothness_error(sim_j, ref_j)[0] if f > 2 else np.nan,
             "skate": metrics.foot_skating(sim_j, fps=st.sampling_hz) if f > 2 else np.nan,
             "pen": float(np.mean(np.maximum(-dyn.foot_lows(r.states).min(axis=1), 0.0)) * metrics.MM),
@@ -65,7 +68,7 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
             "frames": float(f),
         })  # fmt: skip
     ok = [r for r in rows if r["success"]] or rows
-    out = {key: float(np.nanmean([r[key] for r in ok])) for key in ("mpjpe", "e_s", "skate", "pen")}
+    out = {key: float(np.nanmean([r[key] for r in ok])) for key in ("mpjpe", "w_mpjpe", "e_s", "e_fz", "skate", "pen")}
     out["success"] = float(np.mean([r["success"] for r in rows]))
     out["s_per_frame"] = float(np.mean([r["s_per_frame"] for r in rows]))
     out["restarts"] = float(np.mean([r["restarts"] for r in rows]))
@@ -89,8 +92,8 @@ def main() -> None:
     a = ap.parse_args()
     headline = a.sampler or default_sampler()
     print(f"setting: N={a.n} K={a.k} trials={a.trials} threads={a.threads} seed={a.seed}", flush=True)
-    print("clip | sampler | success | frames | MPJPE mm | e_S mm | skating (clip) | pen mm | s/frame "
-          "| restarts")
+    print("clip | sampler | success | frames | MPJPE mm | W-MPJPE mm | e_S mm | e_fz mm | skating (clip) "
+          "| pen mm | s/frame | restarts")
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
     pairs = []
     try:
@@ -99,15 +102,16 @@ def main() -> None:
                 r = track_clip(dyn, clip, name, a.trials, a.n, a.k, a.seed, a.frames)
                 print(
                     f"{clip} | {name} | {r['success'] * a.trials:.0f}/{a.trials} | "
-                    f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | "
-                    f"{r['e_s']:.2f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['pen']:.1f} | "
+                    f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | {r['w_mpjpe']:.1f} | "
+                    f"{r['e_s']:.2f} | {r['e_fz']:.1f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['pen']:.1f} | "
                     f"{r['s_per_frame']:.2f} | {r['restarts']:.1f}",
                     flush=True,
                 )
                 if name == headline:
                     tag = Path(clip).stem
                     pairs += [f"{tag}_success={r['success']:.2f}", f"{tag}_mpjpe={r['mpjpe']:.1f}",
-                              f"{tag}_es={r['e_s']:.2f}", f"{tag}_skate={r['skate']:.2f}"]  # fmt: skip
+                              f"{tag}_wmpjpe={r['w_mpjpe']:.1f}", f"{tag}_es={r['e_s']:.2f}",
+                              f"{tag}_efz={r['e_fz']:.1f}", f"{tag}_skate={r['skate']:.2f}"]  # fmt: skip
     finally:
         dyn.close()
     print(" ".join(pairs) if pairs else f"sampler={headline} (not among --samplers)")

@@ -5,6 +5,9 @@
 # the K best end states are saved as start states of the next frame (Liu et al. 2010's beam).
 num_samples: 1000        # N
 num_saved: 20            # K
+# The K saved states are the K best of the frame, whatever their parents. At most 5 / 2 per parent
+# (diversity, so that the beam does not collapse onto one lineage): run 5/10 67.9 mm / 2/10 65.0 mm,
+# against 6/10 58.8 mm (uniform, N=1000, K=20, 10 trials): not kept.
 sampling_hz: 30          # reference resampled to this rate; one target pose per frame
 max_resampling: 100      # redraws of candidates whose rollout is invalid (exploded), per round
 
@@ -51,7 +54,10 @@ grounding:
 # Also measured (2 trials, walk / run): levelling the planted reference feet on their boxes (the walk
 # stands on the toe edge through its stance, 4-16 deg toe-down; the ankle turned by the least rotation
 # that makes the sole level while the foot is near the ground, slow and tilted < 15-30 deg) 30.7 mm,
-# skating 0.94 / 0/2 (20 of 25 frames): not taken.
+# skating 0.94 / 0/2 (20 of 25 frames): not taken. Retargeting the feet by orientation (the clip's
+# level feet, mocon.formats.deepmimic), walk / run / jump / kick / punch, 2 trials: 26.2 mm, skating
+# 0.96 / 1/2 75.4 mm / 30 of 54 / 28 of 47 / 2/2 30.3 mm (against 22.7, 0.91 / 2/2 59.6 / 32 / 37 /
+# 29.3): not taken either.
 support_feet: true
 support:
   height: [0.03, 0.06]   # m: a foot's lowest point this close to the ground is moved fully / not at all
@@ -101,6 +107,13 @@ weights:
   # N=1000, K=20, 2 trials (bench/fidelity.py), world term (w 10) -> split (10 / tra_root 5): walk
   # 2/2 33.3 -> 2/2 25.5 mm, e_S 9.5 -> 8.5; run 0/2 78 -> 2/2 78; jump 0/2 56 -> 0/2 57; kick 0/2
   # 103 -> 0/2 89; punch 2/2 55 -> 2/2 33 mm.
+  # The tracked walk and run drift sideways (mostly to the left) with their feet: root-relative MPJPE
+  # 24.0 / 58.8 mm but world MPJPE 102 / 189 mm (10 trials; the run fails on max_joint_error, upright,
+  # its root 33-37 cm from the reference's). tra_root 20: walk 23.4 mm, W-MPJPE 80.4 (2 trials); run
+  # 1/10, 56.0 mm, W-MPJPE 191.9 (10 trials). A world term on the reference-planted feet, sum of
+  # ||(j - j~)|_xy||^2 over their ankle and toes, at 10: walk 25.9 mm, W-MPJPE 99.2, skating 0.90; run
+  # 4/10, 56.9 mm, W-MPJPE 186, skating 0.67 (10 trials); at 30 / 100 the walk fell to 31.4 / 36.6 mm
+  # (2 trials): it drags a foot that landed off the reference's footprint onto it. Neither kept.
   tra_root: 5.0
   # sum over reference-planted feet of ||dj_xy||^2, ankle and toes, over the frame (m^2; ours).
   # Uniform, N=1000, K=20, 2 trials (walk / run): 0: 22.7 mm, skating 0.91 / 2/2 59.6 mm; 300: 27.6,

@@ -35,6 +35,12 @@ Conversion (see :mod:`mocon.formats.retarget` for the general rule):
   ``A = R_z(-90 deg)`` (left arm, +X onto down) / ``R_z(+90 deg)`` (right); so the DeepMimic zero pose
   imports as SMPL shoulders rotated arms-down and every arm joint lands where DeepMimic's does.
 * Wrists (fixed in DeepMimic), feet and hands follow their parent (local identity).
+* Ankles are matched by the ankle-to-toe bone like every other joint. DeepMimic has no toe: its toe
+  point (:func:`source_rest_points`) is a guess, 27 deg below the horizontal against FreeBody's 19
+  deg, so on FreeBody every foot turns 7.2 deg toe-down from the clip's (the clip's midstance feet are
+  level within 2 deg; the retargeted walk's stand 4-10 deg toe-down, on their front edges). Keeping
+  the clip's foot orientation instead (an identity rest offset on the ankles) tracked worse; see
+  ``config/control.yaml`` (``support_feet``).
 
 Retargeting is exact (to float precision) for :func:`rest_joints` (DeepMimic's bone lengths and
 directions with SMPL's T-pose arms); with another rest skeleton (a body model's) the rotations are
