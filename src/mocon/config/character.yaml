@@ -21,7 +21,12 @@ properties:
 # root: not in the paper's table; it carries the remaining mass so the total is 53.5 kg.
 # In the tracked jump's push-off the ankles' flexion motors are at their 100 N m limit in 40-45% of the
 # control steps (knees at ~37% of theirs); 150 N m ankles reached 34 of 54 frames against 32 (2 trials):
-# the table's limits stay.
+# the table's limits stay. With 1.5-2x the legs' limits (hips 600, knees 400, ankles 200 N m, a
+# diagnosis, not the table) the jump gets through its flight to frame 42 of 54 (2 trials, 79.9 mm).
+# The ankle's lever is long: the foot box (heel to toe tips, FreeBody) ends 19.5 cm in front of the
+# ankle, DeepMimic's 13.4 cm; a box ending at the ball of the foot (the SMPL foot joint, 13.6 cm):
+# walk 22.6 mm (e_fz 6.5 against 10.0), run 1/2 48.9 mm, jump 0/2 (28 of 54 frames), 2 trials: not
+# kept.
 joints:
   root:          {type: free,     geometry: sphere,  mass: 5.0, kp: null, kd: null, force_limit: null}
   lower_neck:    {type: revolute, geometry: capsule, mass: 0.5, kp: 200, kd: 20, force_limit: 100}
