@@ -9,13 +9,13 @@ Each clip (DeepMimic, retargeted onto FreeBody, or a FreeBody motion file ``.npz
 captures ``scripts/fetch_real_motion.py`` writes; prepared as the tracker prepares a reference: 30 Hz,
 stance grounding) is tracked ``--trials`` times per sampler with seeds seed, seed+1, ... Per clip and
 sampler: success over the trials; over the successful trials (all trials when none succeeded) the mean
-root-relative MPJPE against the clip (mm), world MPJPE (W-MPJPE: no root alignment, so a body that
-drifts off the clip's path counts), e_S (mm/frame), e_fz (foot height error, mm), foot skating (share of contact frame pairs
-sliding faster than 0.1 m/s) beside the clip's own, ground penetration (mean depth of the lowest
-foot-box point below the floor, mm), seconds per frame and restarts per trial; frames: the mean over
-the trials of the frames reached. Timings are per sampler on the same machine in the same run; compare
-them as ratios. The last line has the ``name=value`` pairs of ``--sampler`` (the default sampler of
-``config/control.yaml`` when not given): ``walk_mpjpe=... walk_success=...``.
+root-relative MPJPE against the clip (mm), world MPJPE (W-MPJPE: no root alignment, so a body that drifts
+off the clip's path counts), e_S (mm/frame), e_fz (foot height error, mm), foot skating (share of contact
+frame pairs sliding faster than 0.1 m/s) beside the clip's own, ground penetration (mean depth of the
+lowest foot-box point below the floor, mm), seconds per frame and restarts per trial; frames: the mean
+over the trials of the frames reached. Timings are per sampler on the same machine in the same run;
+compare them as ratios. The last line has the ``name=value`` pairs of ``--sampler`` (the default sampler
+of ``config/control.yaml`` when not given): ``walk_mpjpe=... walk_success=...``.
 """
 
 from __future__ import annotations
@@ -68,7 +68,8 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
             "frames": float(f),
         })  # fmt: skip
     ok = [r for r in rows if r["success"]] or rows
-    out = {key: float(np.nanmean([r[key] for r in ok])) for key in ("mpjpe", "w_mpjpe", "e_s", "e_fz", "skate", "pen")}
+    keys = ("mpjpe", "w_mpjpe", "e_s", "e_fz", "skate", "pen")
+    out = {key: float(np.nanmean([r[key] for r in ok])) for key in keys}
     out["success"] = float(np.mean([r["success"] for r in rows]))
     out["s_per_frame"] = float(np.mean([r["s_per_frame"] for r in rows]))
     out["restarts"] = float(np.mean([r["restarts"] for r in rows]))
@@ -103,8 +104,8 @@ def main() -> None:
                 print(
                     f"{clip} | {name} | {r['success'] * a.trials:.0f}/{a.trials} | "
                     f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | {r['w_mpjpe']:.1f} | "
-                    f"{r['e_s']:.2f} | {r['e_fz']:.1f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['pen']:.1f} | "
-                    f"{r['s_per_frame']:.2f} | {r['restarts']:.1f}",
+                    f"{r['e_s']:.2f} | {r['e_fz']:.1f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | "
+                    f"{r['pen']:.1f} | {r['s_per_frame']:.2f} | {r['restarts']:.1f}",
                     flush=True,
                 )
                 if name == headline:
