@@ -96,7 +96,9 @@ weights:
   ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
   # (5, as public SamCon weighs its CoM velocity against its position: walk 29.8 mm, W-MPJPE 74.5,
   # skating 0.95; run 5/10, 91.5 mm, W-MPJPE 168; 10 trials, against 24.0 / 102 / 0.92 and 6/10, 58.8
-  # / 189: less drift for a worse pose; not kept.)
+  # / 189: less drift for a worse pose; not kept. The sideways component alone, ((jdot^CoM -
+  # jdot~^CoM) . u)^2 with u the reference's right-to-left hip direction, at 5: walk 32.6 mm, W-MPJPE
+  # 85.7, e_S 9.6, 10 trials: the same trade.)
   # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera). make demo (uniform, N=1000,
   # K=20): 1e-4 / 3e-4 / 1e-3: MPJPE 84.2 / 84.5 / 76.2 (fell at frame 35 of 39), e_S 14.4 / 12.9 /
   # 14.8, e_fz 58.9 / 43.2 / 45.0 mm against the ground truth.
