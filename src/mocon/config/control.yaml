@@ -93,6 +93,9 @@ weights:
   dyn_pose: 0.001        # ||qdot - qdot~||^2, joint angular velocities, (rad/s)^2
   dyn_joints: 0.01       # ||jdot - jdot~||^2, joint linear velocities, (m/s)^2
   ban_ee: 10.0           # sum_m ||d^m - d~^m||^2, planar end-effector-to-CoM vectors, m^2
+  # (30, to place the feet under a drifting CoM as the reference does: run 1/10, 56.4 mm, W-MPJPE 178,
+  # 9 restarts per trial; walk 10/10 26.9 mm, W-MPJPE 100.4, skating 0.93; uniform, N=1000, K=20, 10
+  # trials, against 6/10 58.8 / 189 and 24.0 / 102 / 0.92: not kept.)
   ban_com_vel: 1.0       # ||jdot^CoM - jdot~^CoM||^2, (m/s)^2
   # (5, as public SamCon weighs its CoM velocity against its position: walk 29.8 mm, W-MPJPE 74.5,
   # skating 0.95; run 5/10, 91.5 mm, W-MPJPE 168; 10 trials, against 24.0 / 102 / 0.92 and 6/10, 58.8
@@ -188,6 +191,9 @@ fall:
   root_height_ratio: 0.6 # fallen when the root (pelvis) height is below this fraction of the reference's
   head_height_ratio: 0.6 # ... or the head height below this fraction of the reference head height
   max_joint_error: 0.35  # m, or the mean joint position error to the reference is above this
+  # (world error, so with max_root_distance it also bounds drift. Root-relative instead, leaving drift
+  # to max_root_distance: run 10/10 but 84.5 mm, W-MPJPE 241, against 6/10 58.8 / 189 (uniform, N=1000,
+  # K=20, 10 trials): the tracks that drift away also lose the pose. Not kept.)
 drift:
   max_root_distance: 0.5 # m, horizontal distance of the root to the reference root
 restart_back: 5          # frames
