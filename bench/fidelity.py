@@ -2,7 +2,7 @@
 
     python bench/fidelity.py [--clips walk run jump kick punch dance_a spinkick cartwheel]
         [--samplers uniform gaussian cmaes] [--trials 10] [-n 1000 -k 20] [--threads 2] [--seed 0]
-        [--sampler cmaes]
+        [--sampler cmaes] [--per-trial]
     python bench/fidelity.py --clips out/real_motion/*.npz --frames 90   # real captures, see below
 
 Each clip (DeepMimic, retargeted onto FreeBody, or a FreeBody motion file ``.npz`` such as the real
@@ -38,8 +38,9 @@ CLIPS = ("walk", "run", "jump", "kick", "punch", "dance_a", "spinkick", "cartwhe
 
 
 def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k: int, seed: int,
-               frames: int = 0) -> dict[str, float]:  # fmt: skip
-    """The table row of one clip and sampler (see the module docstring)."""
+               frames: int = 0, per_trial: bool = False) -> dict[str, float]:  # fmt: skip
+    """The table row of one clip and sampler (see the module docstring); ``per_trial`` prints a line
+    per trial as well (seed, success, frames, MPJPE, W-MPJPE, e_fz), to compare settings trial by trial."""
     body = dyn.body
     ref = Motion.load(clip) if clip.endswith(".npz") else load_deepmimic(clip, fps=30, body=body)
     if frames:
@@ -67,6 +68,11 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
             "restarts": float(r.restarts),
             "frames": float(f),
         })  # fmt: skip
+        if per_trial:
+            r0 = rows[-1]
+            print(f"  {clip} {sampler} seed {seed + i}: success {r.success}, {f} frames, "
+                  f"MPJPE {r0['mpjpe']:.1f}, W-MPJPE {r0['w_mpjpe']:.1f}, e_fz {r0['e_fz']:.1f} mm",
+                  flush=True)
     ok = [r for r in rows if r["success"]] or rows
     keys = ("mpjpe", "w_mpjpe", "e_s", "e_fz", "skate", "pen")
     out = {key: float(np.nanmean([r[key] for r in ok])) for key in keys}
@@ -90,6 +96,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=0, help="truncate clips (0: whole clip)")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--per-trial", action="store_true", help="print a line per trial too")
     a = ap.parse_args()
     headline = a.sampler or default_sampler()
     print(f"setting: N={a.n} K={a.k} trials={a.trials} threads={a.threads} seed={a.seed}", flush=True)
@@ -100,7 +107,7 @@ def main() -> None:
     try:
         for clip in a.clips:
             for name in a.samplers:
-                r = track_clip(dyn, clip, name, a.trials, a.n, a.k, a.seed, a.frames)
+                r = track_clip(dyn, clip, name, a.trials, a.n, a.k, a.seed, a.frames, a.per_trial)
                 print(
                     f"{clip} | {name} | {r['success'] * a.trials:.0f}/{a.trials} | "
                     f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | {r['w_mpjpe']:.1f} | "
