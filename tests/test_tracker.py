@@ -285,3 +285,23 @@ def test_flat_ankle_targets_turn_the_planted_foot_to_the_reference_foot(dyn):
     np.testing.assert_allclose(kept[..., changed], flat[..., changed] + corr[..., changed])
     with pytest.raises(MoconError, match="flat_stance_feet"):
         TrackSettings.from_config(flat_stance_feet="level").validate()
+
+
+def test_initial_state_starts_the_com_at_the_reference_mean_velocity(dyn):
+    """The start state's CoM moves at the reference CoM's mean horizontal velocity over the window (the
+    DeepMimic walk's first frame moves sideways at ~0.1 m/s, its next frames do not), its pose and
+    vertical velocity are the reference's; a window of one frame keeps the reference's own state."""
+    ref = load_deepmimic("walk", fps=30, body=load_body_model("free"))
+    tr = Tracker(dyn, make_sampler("uniform"), TrackSettings.from_config(initial_com_window=5 / 30))
+    tr.setup(ref, None)
+    cv = tr.ref_feat.com_vel
+    assert np.linalg.norm(cv[:5, :2].mean(axis=0) - cv[0, :2]) > 0.05  # the clip's first frame differs
+    start = dyn.features(tr.initial_beam().states[:1])
+    np.testing.assert_allclose(start.com_vel[0, :2], cv[:5, :2].mean(axis=0), atol=1e-9)
+    np.testing.assert_allclose(start.com_vel[0, 2], cv[0, 2], atol=1e-9)
+    np.testing.assert_allclose(start.joints[0], tr.ref_feat.joints[0], atol=1e-12)
+    own = Tracker(dyn, make_sampler("uniform"), TrackSettings.from_config(initial_com_window=0.0))
+    own.setup(ref, None)
+    np.testing.assert_array_equal(own.initial_beam().states[0], own.ref_states[0])
+    with pytest.raises(MoconError, match="initial_com_window"):
+        TrackSettings.from_config(initial_com_window=-1.0)

@@ -77,6 +77,20 @@ planted:                 # a reference foot the foot_slide term keeps in place (
 # tracked 19 / 30 / 39 / 39 of 39 frames.
 smooth_reference: 0.0
 smooth_fitted_reference: 0.033
+# The character starts in the reference's first state (supplement "Sampling details"), its velocities
+# finite differences of the reference, with the root's horizontal velocity offset so that the CoM moves
+# at the reference CoM's mean velocity over the first initial_com_window seconds
+# (mocon.control.tracker.initial_state; 0: the reference's own). The DeepMimic walk's first frame moves
+# sideways at 0.11 m/s (0 at frame 4) and the run's limbs carry its CoM sideways at 0.15 m/s while its
+# root never moves sideways: momentum the body keeps, and both tracks drifted to that side.
+# Uniform, N=1000, K=20 (bench/fidelity.py --per-trial; success, MPJPE / W-MPJPE / e_S / e_fz mm,
+# skating), 0 -> 0.167 s (5 frames): walk (10 trials) 10/10 24.0 / 102.2 / 7.93 / 11.3, 0.92 -> 10/10
+# 23.9 / 79.1 / 7.68 / 10.7, 0.93; run (10) 6/10 58.8 / 188.8 / 16.60 / 35.2 -> 8/10 68.9 / 163.4 /
+# 17.33 / 47.5 (the 4 trials both settings finish: 53.7 -> 61.0 mm); jump (5) 0/5 both, 31 -> 32 of
+# 54 frames, 52.9 -> 56.1 mm; kick (5) 0/5 -> 1/5, 34 -> 37 of 47 frames; punch (5) 5/5 30.4 / 178.0
+# -> 4/5 33.7 / 224.8. Less drift on the walk and the run, a worse run pose and a worse punch: off.
+# The sideways component alone: walk 26.9 / 81.6 / 8.67, run 8/10 67.7 / 171.9, skating 0.98.
+initial_com_window: 0.0
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

@@ -52,8 +52,8 @@ from mocon.fileio import atomic_path
 from mocon.formats.keypoints import KeypointTrack, read_keypoints
 from mocon.kinematic.camera import Camera
 from mocon.motion import Motion
+from mocon.sim.state import Q_DIM
 
-STATE_DIM = 114
 HEAD = 15  # SMPL head joint
 
 
@@ -130,6 +130,7 @@ class TrackSettings:
     smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
     ramp_targets: bool = False  # PD target ramped over each frame from the previous one (else held)
     flat_stance_feet: str = "none"  # none | keep | replace: planted feet's ankle targets (flat_ankle_targets)
+    initial_com_window: float = 0.0  # s: start at the reference CoM's mean velocity over this (0: its own)
 
     @classmethod
     def from_config(cls, **overrides: Any) -> TrackSettings:
@@ -160,6 +161,7 @@ class TrackSettings:
             smooth_reference=float(c["smooth_reference"]),
             ramp_targets=bool(c["ramp_targets"]),
             flat_stance_feet=str(c.get("flat_stance_feet", "none")),
+            initial_com_window=float(c["initial_com_window"]),
         )
         for k, v in overrides.items():
             if v is None:
@@ -177,6 +179,10 @@ class TrackSettings:
             raise MoconError(f"N (samples per frame) must be >= K={self.num_saved}, got {self.num_samples}")
         if not (np.isfinite(self.target_lead) and self.target_lead >= 0):
             raise MoconError(f"target_lead must be a number >= 0 (seconds), got {self.target_lead}")
+        if not (np.isfinite(self.initial_com_window) and self.initial_com_window >= 0):
+            raise MoconError(
+                f"initial_com_window must be a number >= 0 (seconds), got {self.initial_com_window}"
+            )
         if self.restart_back < 1 or self.max_restarts < 0:
             raise MoconError("restart_back must be >= 1 and max_restarts >= 0")
         self.ground_reference = _ground_mode(self.ground_reference)
@@ -331,6 +337,8 @@ class Tracker:
             feet = self.ref_feat.joints[:, np.array(FOOT_JOINTS)]  # (T, 2, 2, 3)
             self.planted = planted_feet(lows, feet, s.sampling_hz, s.planted_max_height, s.planted_max_speed)
         self.num_frames = self.ref.num_frames
+        window = max(1, int(round(s.initial_com_window * s.sampling_hz)))
+        self.initial_state = initial_state(self.ref_states[0], self.ref_feat.com_vel, window)
 
     def _ground(self, source: str) -> None:
         """Character states of ``self.ref``, set on the ground (``ground_shift``: the (T,) metres added
@@ -439,7 +447,7 @@ class Tracker:
     def initial_beam(self) -> Beam:
         k = self.settings.num_saved
         return Beam(
-            states=np.repeat(self.ref_states[:1], k, axis=0),
+            states=np.repeat(self.initial_state[None], k, axis=0),
             parents=np.zeros(k, dtype=int),
             corrections=np.zeros((k, NUM_ACTUATED_DOF)),
             losses=np.zeros(k),
@@ -584,6 +592,25 @@ def _ground_mode(value: Any) -> str:
     if isinstance(value, bool):
         return "clip" if value else "none"
     return str(value)
+
+
+def initial_state(state: np.ndarray, com_vel: np.ndarray, frames: int) -> np.ndarray:
+    """The character's start state: the reference's first ``state`` (114,) with the root's horizontal
+    velocity offset by ``v_bar - v_0``, ``v_bar`` the mean of the reference CoM's horizontal velocities
+    ``com_vel`` (T, 3) over its first ``frames`` frames and ``v_0`` the first one.
+
+    A root velocity offset moves every body alike (the joint velocities are local), so the CoM starts at
+    ``v_bar`` exactly. The reference's velocities are finite differences of its poses, and their CoM part
+    need not be a momentum the body keeps: edited clips straighten the root's path (the DeepMimic run's
+    root never moves sideways while its limbs carry the CoM at 0.15 m/s), and the tracker has no term
+    that brings a drifting body back (every position term but ``tra_root`` is relative), so such a
+    first-frame velocity becomes a drift. ``frames`` <= 1 keeps the reference's own.
+    """
+    out = np.array(state, dtype=np.float64, copy=True)
+    n = min(int(frames), len(com_vel))
+    if n > 1:
+        out[Q_DIM : Q_DIM + 2] += com_vel[:n, :2].mean(axis=0) - com_vel[0, :2]
+    return out
 
 
 def lead_targets(states: np.ndarray, lead: float) -> np.ndarray:
