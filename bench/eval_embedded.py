@@ -5,8 +5,9 @@ clips (jump, kick, walk, run, two camera azimuths each), N=1000, K=20, the fit's
 
 Resumable: a rerun with the same folder skips the (case, method) results already there. Prints the
 Markdown table and ends with a line of name=value headline figures (mm, share, seconds per frame).
-Measured: ~20 min on 2 busy cores for the 8 methods without CMA-ES; CMA-ES (~3600 candidates per
-frame) adds several minutes per case.
+Measured (2 cores, 2026-12): ~3 min per case and method (most tracks fail and use their 10 restarts),
+so ~1.7 h for kinematic, full, uniform and gt-reference on the 9 cases; CMA-ES (~3600 candidates per
+frame) takes several times longer per case.
 """
 
 from __future__ import annotations
