@@ -305,3 +305,13 @@ def test_initial_state_starts_the_com_at_the_reference_mean_velocity(dyn):
     np.testing.assert_array_equal(own.initial_beam().states[0], own.ref_states[0])
     with pytest.raises(MoconError, match="initial_com_window"):
         TrackSettings.from_config(initial_com_window=-1.0)
+
+
+def test_a_fitted_reference_is_low_passed_by_its_own_setting():
+    """`mocon capture` and the evaluation track a reference fitted to keypoints low-passed by
+    smooth_fitted_reference (its jitter threw the character off); a given reference by smooth_reference."""
+    c = config.load("control")
+    assert c["smooth_fitted_reference"] != c["smooth_reference"]
+    assert TrackSettings.from_config(fitted=True).smooth_reference == c["smooth_fitted_reference"]
+    assert TrackSettings.from_config().smooth_reference == c["smooth_reference"]
+    assert TrackSettings.from_config(fitted=True, smooth_reference=0.1).smooth_reference == 0.1

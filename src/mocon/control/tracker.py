@@ -133,7 +133,10 @@ class TrackSettings:
     initial_com_window: float = 0.0  # s: start at the reference CoM's mean velocity over this (0: its own)
 
     @classmethod
-    def from_config(cls, **overrides: Any) -> TrackSettings:
+    def from_config(cls, fitted: bool = False, **overrides: Any) -> TrackSettings:
+        """Settings from ``config/control.yaml`` with ``overrides``; ``fitted``: the reference was fitted
+        to 2D keypoints (``mocon capture``, the evaluation's fitted references), so it is low-passed by
+        ``smooth_fitted_reference`` instead of ``smooth_reference`` (a fit jitters)."""
         c = config.load("control")
         s = cls(
             num_samples=int(c["num_samples"]),
@@ -158,7 +161,7 @@ class TrackSettings:
             support_speed=_pair(c["support"]["speed"], "support.speed"),
             support_sigma=float(c["support"]["sigma"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
-            smooth_reference=float(c["smooth_reference"]),
+            smooth_reference=float(c["smooth_fitted_reference" if fitted else "smooth_reference"]),
             ramp_targets=bool(c["ramp_targets"]),
             flat_stance_feet=str(c.get("flat_stance_feet", "none")),
             initial_com_window=float(c["initial_com_window"]),

@@ -218,7 +218,9 @@ def _track(case: EvalCase, method: Method, reference: Motion, directory: Path, s
     n = min(reference.num_frames, seq.num_frames)
     reference = reference.slice(0, n)
     kp = Keypoints2D(seq.keypoints[:n, :, :2], seq.keypoints[:n, :, 2])
-    settings = TrackSettings.from_config(num_samples=size.num_samples, num_saved=size.num_saved)
+    # a fitted reference is low-passed as `mocon capture` does it; the ground truth is tracked as given
+    settings = TrackSettings.from_config(fitted=method.reference != "gt", num_samples=size.num_samples,
+                                         num_saved=size.num_saved)  # fmt: skip
     if not method.reproj:
         settings.weights = {**settings.weights, "reproj": 0.0}
     meta = {"case": seq.name, "method": method.id, "n": size.num_samples, "k": size.num_saved,

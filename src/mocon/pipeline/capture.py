@@ -181,7 +181,6 @@ def capture(
     ground_truth: Motion | None = None,
 ) -> CaptureResult:
     """Run the whole capture of ``source`` into ``out_dir`` (resumable; see the module docstring)."""
-    from mocon import config
     from mocon.control.dynamics import SimDynamics
     from mocon.control.samplers import default_sampler
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
@@ -203,9 +202,8 @@ def capture(
         reference = reference.slice(0, n)
         kp = Keypoints2D(track.keypoints[:n, :, :2], track.keypoints[:n, :, 2])
     # a reference fitted from 2D keypoints jitters: it is low-passed before tracking (control.yaml)
-    smooth = float(config.load("control")["smooth_fitted_reference"]) if track is not None else None
-    settings = TrackSettings.from_config(num_samples=opts.num_samples, num_saved=opts.num_saved,
-                                         smooth_reference=smooth)  # fmt: skip
+    settings = TrackSettings.from_config(fitted=track is not None, num_samples=opts.num_samples,
+                                         num_saved=opts.num_saved)  # fmt: skip
     meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
             "k": settings.num_saved, "trials": opts.trials, "seed": opts.seed,
             "prior": None if opts.prior is None else str(opts.prior), "sim": opts.sim}  # fmt: skip
