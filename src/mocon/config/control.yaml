@@ -90,6 +90,7 @@ smooth_fitted_reference: 0.033
 # 54 frames, 52.9 -> 56.1 mm; kick (5) 0/5 -> 1/5, 34 -> 37 of 47 frames; punch (5) 5/5 30.4 / 178.0
 # -> 4/5 33.7 / 224.8. Less drift on the walk and the run, a worse run pose and a worse punch: off.
 # The sideways component alone: walk 26.9 / 81.6 / 8.67, run 8/10 67.7 / 171.9, skating 0.98.
+# make demo (fitted walk, MPJPE / e_S / e_fz against the truth): 51.8 / 9.4 / 33.5 -> 53.6 / 9.1 / 32.6.
 initial_com_window: 0.0
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
