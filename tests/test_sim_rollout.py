@@ -87,15 +87,22 @@ def test_frame_batch_contents(sim):
     np.testing.assert_allclose(fb.joints[:, :, 0], fb.state[:, :, 0:3], atol=1e-15)
 
 
-def test_exploded_candidates_are_flagged(sim):
+def test_exploded_candidates_are_flagged(sim, capfd, caplog):
+    """Blown-up candidates are flagged invalid; MuJoCo's warning about them goes to the debug log, not
+    the terminal."""
     starts = _starts(sim, k=2)
     starts[1, 57 + 6 :] = 1e3  # absurd joint speeds
     targets = np.zeros((2, 3, 51))
     targets[0, 1] = np.nan  # a broken target
-    fb = sim.frame(starts, targets)
+    capfd.readouterr()
+    with caplog.at_level("DEBUG", logger="mocon.sim.rollout"):
+        fb = sim.frame(starts, targets)
     assert fb.valid[0, 0] and fb.valid[0, 2]
     assert not fb.valid[0, 1] and not fb.valid[1].any()
     assert np.isfinite(fb.state).all() and np.isfinite(fb.joints).all()
+    out = capfd.readouterr()
+    assert "QACC" not in out.out + out.err
+    assert any("QACC" in r.getMessage() for r in caplog.records)
 
 
 def test_bad_shapes_are_refused(sim):

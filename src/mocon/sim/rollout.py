@@ -24,6 +24,7 @@ simulation (its reaction to a diverging step: the time then does not advance to 
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,6 +39,14 @@ from mocon.sim.mjcf import character_mjcf
 from mocon.sim.state import Q_DIM, STATE_DIM, StateMap, quat_to_matrix
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS.value
+_log = logging.getLogger(__name__)
+
+
+def _log_mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings (a diverging candidate: "Nan, Inf or huge value in QACC ...") go to the debug
+    log, not the terminal: such a candidate is flagged invalid (module docstring) and the tracker
+    redraws it, so the message is no news to a user."""
+    _log.debug("MuJoCo: %s", message)
 
 
 @dataclass(frozen=True)
@@ -244,6 +253,8 @@ class Simulator:
 
     def __init__(self, character: Any, terrain: Any = None, *, nthread: int = 1, model: Any = None):
         self.character = character
+        if mujoco.get_mju_user_warning() is None:  # keep a handler the caller installed
+            mujoco.set_mju_user_warning(_log_mujoco_warning)
         self.model: mujoco.MjModel = compile_model(character, terrain) if model is None else model
         conf = character.config
         self.substeps = int(conf["properties"]["substeps"])
