@@ -2,7 +2,8 @@
 
 Baseline (measured in the same run): one ``Simulator.frame`` call simulating the same number of
 candidates (1000 x 8 substeps) from K start states, i.e. the simulation alone. The ratio is the
-tracker's overhead (sampling, losses, selection). The CMA-ES sampler simulates K * popsize *
+tracker's overhead (sampling, losses, selection; the selection's lookahead rolls 60 candidates on 6
+frames: ``uniform_greedy`` is the same sampler without it). The CMA-ES sampler simulates K * popsize *
 generations = 3600 candidates per frame (in 30 batched rounds) and is reported separately.
 
     python bench/track.py [--frames 6] [--threads 2] [--cmaes]
@@ -46,9 +47,12 @@ def main() -> None:
     rollout_s = (time.perf_counter() - t0) / a.frames
 
     results = {}
-    for name in ["uniform", "gaussian"] + (["cmaes"] if a.cmaes else []):
-        st = TrackSettings.from_config(num_samples=a.n, num_saved=a.k, max_restarts=0)
-        tr = Tracker(dyn, make_sampler(name), st)
+    # label: (sampler, setting overrides); uniform_greedy selects without the lookahead (the paper's)
+    runs = {"uniform": ("uniform", {}), "uniform_greedy": ("uniform", {"lookahead_frames": 0})}
+    runs |= {name: (name, {}) for name in ["gaussian"] + (["cmaes"] if a.cmaes else [])}
+    for name, (sampler, overrides) in runs.items():
+        st = TrackSettings.from_config(num_samples=a.n, num_saved=a.k, max_restarts=0, **overrides)
+        tr = Tracker(dyn, make_sampler(sampler), st)
         dyn.rollouts = 0
         t0 = time.perf_counter()
         r = tr.track(ref, seed=0)

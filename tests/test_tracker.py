@@ -315,3 +315,35 @@ def test_a_fitted_reference_is_low_passed_by_its_own_setting():
     assert TrackSettings.from_config(fitted=True).smooth_reference == c["smooth_fitted_reference"]
     assert TrackSettings.from_config().smooth_reference == c["smooth_reference"]
     assert TrackSettings.from_config(fitted=True, smooth_reference=0.1).smooth_reference == 0.1
+
+
+def test_lookahead_ranks_a_state_about_to_drift_away_behind_a_steady_one(dyn):
+    """Two candidates at frame 10 of the walk: the reference state 3 cm to the side (a small L_sam) and
+    the reference state itself with its root thrown sideways at 3 m/s (L_sam 0 when the velocity
+    terms are off). Greedy selection keeps the thrown one; rolled on 6 frames it drifts past
+    ``max_root_distance`` and the lookahead keeps the steady one."""
+    from mocon.control.losses import TERMS
+    from mocon.control.tracker import Rollout
+    from mocon.sim.state import Q_DIM
+
+    ref = load_deepmimic("walk", fps=30, body=load_body_model("free"))
+    weights = {k: 0.0 for k in TERMS} | {"tra_pose": 1.0, "tra_joints": 10.0, "tra_root": 5.0}
+    t = 10
+    picks = {}
+    for frames in (0, 6):
+        st = TrackSettings.from_config(
+            num_saved=1, weights=weights, lookahead_frames=frames, lookahead_candidates=2
+        )
+        tr = Tracker(dyn, make_sampler("uniform"), st)
+        tr.setup(ref, None)
+        steady, thrown = tr.ref_states[t].copy(), tr.ref_states[t].copy()
+        steady[0] += 0.03
+        thrown[Q_DIM] += 3.0
+        states = np.stack([steady, thrown])
+        roll = Rollout(states, dyn.features(states), np.zeros((2, 2), bool), np.zeros(2, bool))
+        loss, _, failed = tr._score(t, roll, dyn.features(states).joints)
+        assert not failed.any() and loss[1] < loss[0]
+        picks[frames] = tr._select(t, loss, states, np.zeros((2, 51)))
+    assert picks[0].tolist() == [1] and picks[6].tolist() == [0]
+    with pytest.raises(MoconError, match="lookahead.candidates"):
+        TrackSettings.from_config(num_saved=20, lookahead_frames=6, lookahead_candidates=10)

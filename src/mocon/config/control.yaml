@@ -92,6 +92,27 @@ smooth_fitted_reference: 0.033
 # The sideways component alone: walk 26.9 / 81.6 / 8.67, run 8/10 67.7 / 171.9, skating 0.98.
 # make demo (fitted walk, MPJPE / e_S / e_fz against the truth): 51.8 / 9.4 / 33.5 -> 53.6 / 9.1 / 32.6.
 initial_com_window: 0.0
+# Selection (mocon.control.tracker.Tracker._select): the paper keeps the K lowest L_sam of the frame
+# (greedy, frames: 0). With lookahead, the `candidates` lowest are rolled on `frames` more frames with
+# their correction held and the K kept are the lowest of L_sam_t + weight * (their summed L_sam over
+# those frames); those that fall or drift within them come last. (The paper's limitations: "the
+# cumulative error of an undesirable sample may result in failure".)
+# Uniform, N=1000, K=20, bench/fidelity.py --per-trial (success, MPJPE / W-MPJPE / e_S / e_fz mm,
+# skating, s/frame), greedy -> frames 6, candidates 60, weight 1:
+# walk (10 trials) 10/10 24.0 / 102.2 / 7.93 / 11.3, 0.92, 0.38 s -> 10/10 22.3 / 72.2 / 7.59 / 11.0,
+# 0.92, 0.70 s; run (10) 6/10 58.8 / 188.8 / 16.60 / 35.2, 0.83 -> 6/10 47.9 / 178.1 / 14.93 / 36.9,
+# 0.82 (the 4 trials both finish: 57.0 -> 47.6 mm); jump (5) 0/5 both, 31 -> 35 of 54 frames; kick (5)
+# 0/5 both, 34 -> 39 of 47 frames; punch (5) 5/5 30.4 / 178.0 / 10.31 / 18.4, 1.2 restarts -> 5/5 29.1
+# / 170.1 / 10.29 / 17.5, 0 restarts. frames 3: run 8/10 59.0 / 189.0 (pose as greedy). Greedy at
+# twice the samples (N=2000) instead: walk 22.7 / 89.2 / 7.66, 0.97 s/frame; run 4/10 66.4 / 197.0 /
+# 17.81, 1.42 s/frame (against the lookahead's 0.70 and 0.87 s/frame): more samples, greedier, worse.
+# make demo (the fitted walk with its keypoints, MPJPE / PA-MPJPE / e_S / e_fz mm against the truth,
+# `mocon demo --trials 1 --seed S`, seeds 0-5, mean): greedy 56.1 / 44.3 / 9.90 / 34.4, lookahead 59.0
+# / 44.5 / 9.93 / 34.2 (per seed 62.1 55.7 55.1 61.8 65.9 53.3 against 54.1 51.8 60.1 60.2 57.1 53.3).
+lookahead:
+  frames: 0
+  candidates: 60
+  weight: 1.0
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

@@ -131,6 +131,9 @@ class TrackSettings:
     ramp_targets: bool = False  # PD target ramped over each frame from the previous one (else held)
     flat_stance_feet: str = "none"  # none | keep | replace: planted feet's ankle targets (flat_ankle_targets)
     initial_com_window: float = 0.0  # s: start at the reference CoM's mean velocity over this (0: its own)
+    lookahead_frames: int = 0  # frames the best candidates are rolled on before selection (0: greedy)
+    lookahead_candidates: int = 60  # how many of the frame's best candidates are rolled on
+    lookahead_weight: float = 1.0  # weight of their summed L_sam over the lookahead frames
 
     @classmethod
     def from_config(cls, fitted: bool = False, **overrides: Any) -> TrackSettings:
@@ -165,6 +168,9 @@ class TrackSettings:
             ramp_targets=bool(c["ramp_targets"]),
             flat_stance_feet=str(c.get("flat_stance_feet", "none")),
             initial_com_window=float(c["initial_com_window"]),
+            lookahead_frames=int(c["lookahead"]["frames"]),
+            lookahead_candidates=int(c["lookahead"]["candidates"]),
+            lookahead_weight=float(c["lookahead"]["weight"]),
         )
         for k, v in overrides.items():
             if v is None:
@@ -186,6 +192,14 @@ class TrackSettings:
             raise MoconError(
                 f"initial_com_window must be a number >= 0 (seconds), got {self.initial_com_window}"
             )
+        if self.lookahead_frames < 0:
+            raise MoconError(f"lookahead.frames must be >= 0, got {self.lookahead_frames}")
+        if self.lookahead_frames and self.lookahead_candidates < self.num_saved:
+            raise MoconError(
+                f"lookahead.candidates must be >= K={self.num_saved}, got {self.lookahead_candidates}"
+            )
+        if not (np.isfinite(self.lookahead_weight) and self.lookahead_weight >= 0):
+            raise MoconError(f"lookahead.weight must be a number >= 0, got {self.lookahead_weight}")
         if self.restart_back < 1 or self.max_restarts < 0:
             raise MoconError("restart_back must be >= 1 and max_restarts >= 0")
         self.ground_reference = _ground_mode(self.ground_reference)
@@ -430,21 +444,56 @@ class Tracker:
             parents = np.repeat(np.arange(k), m)
             pool.append((loss.reshape(-1), terms.reshape(k * m, -1), corr.reshape(k * m, -1), parents, roll))
         loss = np.concatenate([p[0] for p in pool])
-        ok = np.isfinite(loss)
-        if not ok.any():
+        if not np.isfinite(loss).any():
             return None
-        order = np.argsort(loss, kind="stable")[: min(s.num_saved, int(ok.sum()))]
         states = np.concatenate([p[4].states for p in pool])
         contacts = np.concatenate([p[4].contacts for p in pool])
         terms = np.concatenate([p[1] for p in pool])
         corr = np.concatenate([p[2] for p in pool])
         parents = np.concatenate([p[3] for p in pool])
         # keep K states: with fewer survivors, the best ones are repeated
-        order = np.resize(order, s.num_saved)
+        order = np.resize(self._select(t, loss, states, corr), s.num_saved)
         return Beam(
             states[order], parents[order], corr[order], loss[order], terms[order], contacts[order],
             beam.path_costs[parents[order]] + loss[order],
         )
+
+    def _select(self, t: int, loss: np.ndarray, states: np.ndarray, corr: np.ndarray) -> np.ndarray:
+        """Indices of the (at most K) candidates saved at frame ``t``, best first, from their losses (C,)
+        (inf: failed), end states (C, 114) and corrections (C, 51).
+
+        Greedy (the paper, Liu et al. 2010): the K lowest ``L_sam_t``. With ``lookahead_frames`` H > 0,
+        the ``lookahead_candidates`` M lowest are rolled on H frames with their correction held (PD
+        targets ``base_{t+h} + dq``, :meth:`_simulate`) and ranked by
+
+            L_sam_t + lookahead_weight * sum_{h=1..H} L_sam_{t+h},
+
+        those that fail within the H frames after all that do not (in their greedy order): a state whose
+        loss is low now but that is losing its balance or drifting shows it a few frames on."""
+        s = self.settings
+        ok = np.isfinite(loss)
+        greedy = np.argsort(loss, kind="stable")[: int(ok.sum())]
+        horizon = min(s.lookahead_frames, self.num_frames - 1 - t)
+        if horizon <= 0 or len(greedy) <= s.num_saved:
+            return greedy[: s.num_saved]
+        cand = greedy[: s.lookahead_candidates]
+        ahead = self._lookahead_cost(t, states[cand], corr[cand], horizon)
+        total = loss[cand] + s.lookahead_weight * ahead
+        order = np.argsort(np.where(np.isfinite(total), total, np.inf), kind="stable")
+        survivors = order[np.isfinite(total[order])]
+        failed = np.flatnonzero(~np.isfinite(total))  # greedy order
+        return np.concatenate([cand[survivors], cand[failed]])[: s.num_saved]
+
+    def _lookahead_cost(self, t: int, states: np.ndarray, corr: np.ndarray, horizon: int) -> np.ndarray:
+        """(M,) sum of ``L_sam`` over frames ``t+1 .. t+horizon`` of (M, 114) ``states`` rolled on with
+        their corrections ``corr`` (M, 51) held; inf for those that fail (fall, drift, blow up)."""
+        cost = np.zeros(len(states))
+        for h in range(1, horizon + 1):
+            roll = self._simulate(states, corr[:, None], t + h, corr)
+            loss, _, _ = self._score(t + h, roll, self.dyn.features(states).joints)
+            cost += loss
+            states = roll.states
+        return cost
 
     # ------------------------------------------------------------------------------------- a trial
     def initial_beam(self) -> Beam:
