@@ -109,8 +109,12 @@ initial_com_window: 0.0
 # make demo (the fitted walk with its keypoints, MPJPE / PA-MPJPE / e_S / e_fz mm against the truth,
 # `mocon demo --trials 1 --seed S`, seeds 0-5, mean): greedy 56.1 / 44.3 / 9.90 / 34.4, lookahead 59.0
 # / 44.5 / 9.93 / 34.2 (per seed 62.1 55.7 55.1 61.8 65.9 53.3 against 54.1 51.8 60.1 60.2 57.1 53.3).
+# bench/eval_embedded.py --methods kinematic,uniform (the 9 fitted cases, 1 trial; MPJPE / PA-MPJPE /
+# e_S / e_fz, success): greedy 88.6 / 65.3 / 16.4 / 38.7, 22% -> 87.6 / 66.3 / 15.4 / 42.0, 33% (run/az-90
+# now finishes); the two walks 67.8 -> 64.8 and 62.6 -> 51.9 mm (their fits 62 and 54). On: better
+# on every clean clip and on the fitted walks of the eval, within the seeds' spread on make demo's.
 lookahead:
-  frames: 0
+  frames: 6
   candidates: 60
   weight: 1.0
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
