@@ -22,6 +22,23 @@ from mocon.control.dynamics import SimDynamics
 from mocon.control.samplers import make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.formats.deepmimic import load_deepmimic
+from mocon.motion import Motion
+
+
+def _time_frames(tr: Tracker, dyn: SimDynamics, ref: Motion, frames: int) -> tuple[float, float]:
+    """(seconds, rollouts) per frame of the tracker's first ``frames`` searched frames of ``ref``."""
+    done: dict[str, float] = {}
+    t0 = time.perf_counter()
+
+    def timed(t: int, _total: int) -> None:
+        if t == frames + 1 and "s" not in done:  # frames 1..frames searched
+            done["s"], done["rollouts"] = time.perf_counter() - t0, dyn.rollouts
+
+    dyn.rollouts = 0
+    r = tr.track(ref, seed=0, progress=timed)
+    if "s" not in done:
+        raise SystemExit(f"{tr.sampler.name}: the track failed at frame {r.best.frames_done}, nothing timed")
+    return done["s"] / frames, done["rollouts"] / frames
 
 
 def main() -> None:
@@ -33,7 +50,9 @@ def main() -> None:
     ap.add_argument("--cmaes", action="store_true", help="also time the CMA-ES sampler")
     a = ap.parse_args()
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
-    ref = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints).slice(0, a.frames + 1)
+    # the clip runs 6 frames past the timed ones, so that the lookahead of the last timed frame is whole
+    clip = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints)
+    ref = clip.slice(0, min(clip.num_frames, a.frames + 1 + TrackSettings.from_config().lookahead_frames))
     states = dyn.reference_states(ref)
 
     # baseline: pure batched rollout of N candidates from K states, same frames
@@ -53,14 +72,8 @@ def main() -> None:
     for name, (sampler, overrides) in runs.items():
         st = TrackSettings.from_config(num_samples=a.n, num_saved=a.k, max_restarts=0, **overrides)
         tr = Tracker(dyn, make_sampler(sampler), st)
-        dyn.rollouts = 0
-        t0 = time.perf_counter()
-        r = tr.track(ref, seed=0)
-        frames = max(1, r.best.frames_done - 1)
-        results[name] = ((time.perf_counter() - t0) / frames, dyn.rollouts / frames)
-        print(
-            f"{name}: {results[name][0]:.3f} s/frame, {results[name][1]:.0f} rollouts/frame, frames={frames}"
-        )
+        spf, rpf = results[name] = _time_frames(tr, dyn, ref, a.frames)
+        print(f"{name}: {spf:.3f} s/frame, {rpf:.0f} rollouts/frame, frames={a.frames}")
     dyn.close()
     print(f"rollout baseline: {rollout_s:.3f} s/frame ({a.n} candidates, {a.threads} threads)")
     pairs = [f"rollout_s_per_frame={rollout_s:.4f}"]
