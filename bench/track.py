@@ -2,7 +2,7 @@
 
 Baseline (measured in the same run): one ``Simulator.frame`` call simulating the same number of
 candidates (1000 x 8 substeps) from K start states, i.e. the simulation alone. The ratio is the
-tracker's overhead (sampling, losses, selection; the selection's lookahead rolls 60 candidates on 6
+tracker's overhead (sampling, losses, selection; the selection's lookahead rolls 3K = 60 candidates on 6
 frames: ``uniform_greedy`` is the same sampler without it). The CMA-ES sampler simulates K * popsize *
 generations = 3600 candidates per frame (in 30 batched rounds) and is reported separately.
 

@@ -114,3 +114,23 @@ def test_track_runs_on_the_pybullet_backend(reference, tmp_path):
     phys = Motion.load(out / "motion.npz")
     assert np.isfinite(phys.poses).all() and phys.num_frames == summary["frames_done"][0]
     assert json.loads((out / "checkpoint" / "meta.json").read_text())["sim"] == "pybullet"
+
+
+def test_track_low_passes_a_fitted_reference(reference, tmp_path):
+    """With --keypoints the reference counts as fitted (mocon fit's output) and is low-passed by
+    smooth_fitted_reference, as mocon capture low-passes its fits; --as-given and --fitted decide it."""
+    from mocon import config
+
+    cam = tmp_path / "cam.json"
+    R = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # looking along +Y from (0, -5, 1)
+    cam.write_text(json.dumps({"width": 640, "height": 480, "R": R.tolist(),
+                               "t": (-R @ np.array([0.0, -5.0, 1.0])).tolist()}))  # fmt: skip
+    kp = np.concatenate([np.full((11, 17, 2), 240.0), np.ones((11, 17, 1))], axis=-1)
+    np.savez(tmp_path / "kp.npz", keypoints=kp)
+    fitted = float(config.load("control")["smooth_fitted_reference"])
+    assert fitted > 0.0 == float(config.load("control")["smooth_reference"])
+    with_kp = ["--keypoints", str(tmp_path / "kp.npz"), "--camera", str(cam)]
+    for name, extra, want in [("kp", with_kp, fitted), ("kp_as_given", [*with_kp, "--as-given"], 0.0),
+                              ("plain", [], 0.0), ("plain_fitted", ["--fitted"], fitted)]:  # fmt: skip
+        assert main(_args(reference, tmp_path / name, *extra)) == 0
+        assert json.loads((tmp_path / name / "summary.json").read_text())["smooth_reference"] == want

@@ -332,7 +332,7 @@ def test_lookahead_ranks_a_state_about_to_drift_away_behind_a_steady_one(dyn):
     picks = {}
     for frames in (0, 6):
         st = TrackSettings.from_config(
-            num_saved=1, weights=weights, lookahead_frames=frames, lookahead_candidates=2
+            num_saved=1, weights=weights, lookahead_frames=frames, lookahead_per_saved=2
         )
         tr = Tracker(dyn, make_sampler("uniform"), st)
         tr.setup(ref, None)
@@ -345,5 +345,5 @@ def test_lookahead_ranks_a_state_about_to_drift_away_behind_a_steady_one(dyn):
         assert not failed.any() and loss[1] < loss[0]
         picks[frames] = tr._select(t, loss, states, np.zeros((2, 51)))
     assert picks[0].tolist() == [1] and picks[6].tolist() == [0]
-    with pytest.raises(MoconError, match="lookahead.candidates"):
-        TrackSettings.from_config(num_saved=20, lookahead_frames=6, lookahead_candidates=10)
+    with pytest.raises(MoconError, match="lookahead.per_saved"):
+        TrackSettings.from_config(lookahead_per_saved=0)

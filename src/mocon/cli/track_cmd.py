@@ -4,7 +4,9 @@ Writes ``OUT/motion.npz`` (the physical motion), ``OUT/diagnostics.npz`` and ``.
 loss term, the loss, the beam's best loss, foot contacts) and ``OUT/summary.json`` (success per trial,
 success rate). Resumable: the beam of the running trial is checkpointed atomically every few frames
 (``config/control.yaml`` ``checkpoint_every``) under ``OUT/checkpoint/``, finished trials too; a rerun
-with the same arguments continues where the last one stopped.
+with the same arguments continues where the last one stopped. A reference fitted to 2D keypoints
+(``mocon fit``; assumed when ``--keypoints`` is given, ``--fitted/--as-given`` decide) is low-passed by
+``smooth_fitted_reference`` before tracking, as ``mocon capture`` does (a fit jitters).
 """
 
 from __future__ import annotations
@@ -62,6 +64,12 @@ def track(
     smpl_path: Annotated[
         str | None, typer.Option("--smpl-path", help="SMPL model files (body model smpl).")
     ] = None,
+    fitted: Annotated[
+        bool | None,
+        typer.Option("--fitted/--as-given", help="The reference was fitted to 2D keypoints (mocon fit): "
+                     "low-pass it by control.yaml's smooth_fitted_reference, as mocon capture does; "
+                     "default: --fitted with --keypoints, else --as-given."),
+    ] = None,
 ) -> None:
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
     from mocon.body import load_body_model
@@ -82,7 +90,8 @@ def track(
     if keypoints is not None and camera is not None:
         cam, track = camera_for_track(camera, read_keypoints(keypoints))
         kp = Keypoints2D.from_track(track)
-    settings = TrackSettings.from_config(num_samples=n, num_saved=k)
+    fitted = keypoints is not None if fitted is None else fitted
+    settings = TrackSettings.from_config(fitted=fitted, num_samples=n, num_saved=k)
     if sampler == "none":
         settings.num_samples = settings.num_saved = 1
         settings.max_restarts = 0
@@ -104,6 +113,7 @@ def track(
         "trials": trials,
         "seed": seed,
         "sim": sim,
+        "smooth_reference": settings.smooth_reference,
     }
     dyn = SimDynamics.create(body, shape, nthread=threads, keypoints=kp is not None, sim=sim)
     try:
@@ -119,6 +129,7 @@ def track(
             "sampler": sampler,
             "num_samples": settings.num_samples,
             "num_saved": settings.num_saved,
+            "smooth_reference": settings.smooth_reference,
             "frames": total,
             "success": [r.success for r in results],
             "frames_done": [r.frames_done for r in results],

@@ -93,12 +93,12 @@ smooth_fitted_reference: 0.033
 # make demo (fitted walk, MPJPE / e_S / e_fz against the truth): 51.8 / 9.4 / 33.5 -> 53.6 / 9.1 / 32.6.
 initial_com_window: 0.0
 # Selection (mocon.control.tracker.Tracker._select): the paper keeps the K lowest L_sam of the frame
-# (greedy, frames: 0). With lookahead, the `candidates` lowest are rolled on `frames` more frames with
+# (greedy, frames: 0). With lookahead, the per_saved * K lowest are rolled on `frames` more frames with
 # their correction held and the K kept are the lowest of L_sam_t + weight * (their summed L_sam over
 # those frames); those that fall or drift within them come last. (The paper's limitations: "the
 # cumulative error of an undesirable sample may result in failure".)
 # Uniform, N=1000, K=20, bench/fidelity.py --per-trial (success, MPJPE / W-MPJPE / e_S / e_fz mm,
-# skating, s/frame), greedy -> frames 6, candidates 60, weight 1:
+# skating, s/frame), greedy -> frames 6, per_saved 3 (60 candidates), weight 1:
 # walk (10 trials) 10/10 24.0 / 102.2 / 7.93 / 11.3, 0.92, 0.38 s -> 10/10 22.3 / 72.2 / 7.59 / 11.0,
 # 0.92, 0.70 s; run (10) 6/10 58.8 / 188.8 / 16.60 / 35.2, 0.83 -> 6/10 47.9 / 178.1 / 14.93 / 36.9,
 # 0.82 (the 4 trials both finish: 57.0 -> 47.6 mm); jump (5) 0/5 both, 31 -> 35 of 54 frames; kick (5)
@@ -115,7 +115,7 @@ initial_com_window: 0.0
 # on every clean clip and on the fitted walks of the eval, within the seeds' spread on make demo's.
 lookahead:
   frames: 6
-  candidates: 60
+  per_saved: 3          # the frame's per_saved * K lowest candidates are rolled on
   weight: 1.0
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).

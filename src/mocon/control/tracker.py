@@ -132,7 +132,7 @@ class TrackSettings:
     flat_stance_feet: str = "none"  # none | keep | replace: planted feet's ankle targets (flat_ankle_targets)
     initial_com_window: float = 0.0  # s: start at the reference CoM's mean velocity over this (0: its own)
     lookahead_frames: int = 0  # frames the best candidates are rolled on before selection (0: greedy)
-    lookahead_candidates: int = 60  # how many of the frame's best candidates are rolled on
+    lookahead_per_saved: int = 3  # the frame's best lookahead_per_saved * K candidates are rolled on
     lookahead_weight: float = 1.0  # weight of their summed L_sam over the lookahead frames
 
     @classmethod
@@ -169,7 +169,7 @@ class TrackSettings:
             flat_stance_feet=str(c.get("flat_stance_feet", "none")),
             initial_com_window=float(c["initial_com_window"]),
             lookahead_frames=int(c["lookahead"]["frames"]),
-            lookahead_candidates=int(c["lookahead"]["candidates"]),
+            lookahead_per_saved=int(c["lookahead"]["per_saved"]),
             lookahead_weight=float(c["lookahead"]["weight"]),
         )
         for k, v in overrides.items():
@@ -194,10 +194,8 @@ class TrackSettings:
             )
         if self.lookahead_frames < 0:
             raise MoconError(f"lookahead.frames must be >= 0, got {self.lookahead_frames}")
-        if self.lookahead_frames and self.lookahead_candidates < self.num_saved:
-            raise MoconError(
-                f"lookahead.candidates must be >= K={self.num_saved}, got {self.lookahead_candidates}"
-            )
+        if self.lookahead_per_saved < 1:
+            raise MoconError(f"lookahead.per_saved must be >= 1, got {self.lookahead_per_saved}")
         if not (np.isfinite(self.lookahead_weight) and self.lookahead_weight >= 0):
             raise MoconError(f"lookahead.weight must be a number >= 0, got {self.lookahead_weight}")
         if self.restart_back < 1 or self.max_restarts < 0:
@@ -463,7 +461,7 @@ class Tracker:
         (inf: failed), end states (C, 114) and corrections (C, 51).
 
         Greedy (the paper, Liu et al. 2010): the K lowest ``L_sam_t``. With ``lookahead_frames`` H > 0,
-        the ``lookahead_candidates`` M lowest are rolled on H frames with their correction held (PD
+        the M = ``lookahead_per_saved`` K lowest are rolled on H frames with their correction held (PD
         targets ``base_{t+h} + dq``, :meth:`_simulate`) and ranked by
 
             L_sam_t + lookahead_weight * sum_{h=1..H} L_sam_{t+h},
@@ -476,7 +474,7 @@ class Tracker:
         horizon = min(s.lookahead_frames, self.num_frames - 1 - t)
         if horizon <= 0 or len(greedy) <= s.num_saved:
             return greedy[: s.num_saved]
-        cand = greedy[: s.lookahead_candidates]
+        cand = greedy[: s.lookahead_per_saved * s.num_saved]
         ahead = self._lookahead_cost(t, states[cand], corr[cand], horizon)
         total = loss[cand] + s.lookahead_weight * ahead
         order = np.argsort(np.where(np.isfinite(total), total, np.inf), kind="stable")
