@@ -103,7 +103,8 @@ initial_com_window: 0.0
 # 0.92, 0.70 s; run (10) 6/10 58.8 / 188.8 / 16.60 / 35.2, 0.83 -> 6/10 47.9 / 178.1 / 14.93 / 36.9,
 # 0.82 (the 4 trials both finish: 57.0 -> 47.6 mm); jump (5) 0/5 both, 31 -> 35 of 54 frames; kick (5)
 # 0/5 both, 34 -> 39 of 47 frames; punch (5) 5/5 30.4 / 178.0 / 10.31 / 18.4, 1.2 restarts -> 5/5 29.1
-# / 170.1 / 10.29 / 17.5, 0 restarts. frames 3: run 8/10 59.0 / 189.0 (pose as greedy). Greedy at
+# / 170.1 / 10.29 / 17.5, 0 restarts. frames 3: run 8/10 59.0 / 189.0 (pose as greedy); frames 10:
+# run 2 of the first 8 trials (a correction held 0.33 s predicts the next frames poorly). Greedy at
 # twice the samples (N=2000) instead: walk 22.7 / 89.2 / 7.66, 0.97 s/frame; run 4/10 66.4 / 197.0 /
 # 17.81, 1.42 s/frame (against the lookahead's 0.70 and 0.87 s/frame): more samples, greedier, worse.
 # make demo (the fitted walk with its keypoints, MPJPE / PA-MPJPE / e_S / e_fz mm against the truth,
