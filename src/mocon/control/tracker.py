@@ -477,20 +477,20 @@ class Tracker:
         cand = greedy[: s.lookahead_per_saved * s.num_saved]
         ahead = self._lookahead_cost(t, states[cand], corr[cand], horizon)
         total = loss[cand] + s.lookahead_weight * ahead
+        # stable: the failed ones (inf, or nan at weight 0) tie last and keep their greedy order
         order = np.argsort(np.where(np.isfinite(total), total, np.inf), kind="stable")
-        survivors = order[np.isfinite(total[order])]
-        failed = np.flatnonzero(~np.isfinite(total))  # greedy order
-        return np.concatenate([cand[survivors], cand[failed]])[: s.num_saved]
+        return cand[order][: s.num_saved]
 
     def _lookahead_cost(self, t: int, states: np.ndarray, corr: np.ndarray, horizon: int) -> np.ndarray:
         """(M,) sum of ``L_sam`` over frames ``t+1 .. t+horizon`` of (M, 114) ``states`` rolled on with
         their corrections ``corr`` (M, 51) held; inf for those that fail (fall, drift, blow up)."""
         cost = np.zeros(len(states))
+        start = self.dyn.features(states).joints
         for h in range(1, horizon + 1):
             roll = self._simulate(states, corr[:, None], t + h, corr)
-            loss, _, _ = self._score(t + h, roll, self.dyn.features(states).joints)
+            loss, _, _ = self._score(t + h, roll, start)
             cost += loss
-            states = roll.states
+            states, start = roll.states, roll.features.joints
         return cost
 
     # ------------------------------------------------------------------------------------- a trial
