@@ -18,12 +18,13 @@ real captures: ``git show 80dc328:src/mocon/kinematic/data/motion_prior.pt > old
 
 Per variant and azimuth, and the mean over the azimuths (mm): MPJPE (root-relative), PA-MPJPE (per-frame
 similarity Procrustes), e_S (mm/frame, difference of joint speeds), e_fz (foot-joint height error),
-pen (the deepest sole point below the ground over all frames) and the fit's seconds; for a motion
-model also the PA-MPJPE of the source's own poses encoded and decoded (what it can represent). The
-last line holds the means as ``name=value`` pairs, the variant first (a weights file by its stem):
-``none_pa_mpjpe=... default_pa_mpjpe=...``. The default run (2 variants x 4 azimuths x 300 frames)
-takes a few minutes on one core; ``--frames``, ``--azimuths`` and ``--iterations-scale`` make it
-longer or shorter.
+pen (the deepest sole point below the ground over all frames), skate (foot skating: % of the
+foot-contact frame pairs sliding faster than eval.yaml's foot_slide_speed; the source's own in the
+header) and the fit's seconds; for a motion model also the PA-MPJPE of the source's own poses encoded
+and decoded (what it can represent). The last line holds the means as ``name=value`` pairs, the
+variant first (a weights file by its stem): ``none_pa_mpjpe=... default_pa_mpjpe=...``. The default
+run (2 variants x 4 azimuths x 300 frames) takes a few minutes on one core; ``--frames``,
+``--azimuths`` and ``--iterations-scale`` make it longer or shorter.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from mocon.kinematic.motion_prior import HELD_OUT_REAL
 from mocon.kinematic.scene import plane_mesh
 from mocon.motion import Motion
 
-METRICS = ("mpjpe", "pa_mpjpe", "e_s", "e_fz", "pen")
+METRICS = ("mpjpe", "pa_mpjpe", "e_s", "e_fz", "pen", "skate")
 
 
 def load_source(data: Path, source: str, start: int, frames: int) -> Motion:
@@ -80,6 +81,7 @@ def fit_view(args, body, cfg: FitConfig, motion: Motion, azimuth: float, seed: i
         "e_s": metrics.smoothness_error(pred, gt)[0],
         "e_fz": metrics.foot_height_error(pred, gt),
         "pen": max(0.0, -1000.0 * float(sole[..., 2].min())),
+        "skate": 100.0 * metrics.foot_skating(pred, motion.fps),
     }
     return row, seconds
 
@@ -125,11 +127,13 @@ def main() -> None:
     if args.latent_prior_scale is not None:
         cfg.latent_prior_scale = args.latent_prior_scale
     motion = synthetic.place_on_ground(load_source(args.data, args.source, args.start, args.frames), body)
+    source_skate = metrics.foot_skating(synthetic.pose(motion, body).joints.numpy(), motion.fps)
     print(
         f"fit_real: {args.source} frames {args.start}-{args.start + motion.num_frames}, "
         f"1920x1080 camera {args.distance} m away, 1.2 m high, azimuths {args.azimuths} deg, "
         f"{args.noise} px noise, {args.dropout:.0%} drop-outs, ground plane, "
-        f"iterations x{args.iterations_scale}, latent_prior_scale {cfg.latent_prior_scale}"
+        f"iterations x{args.iterations_scale}, latent_prior_scale {cfg.latent_prior_scale}, "
+        f"the source's foot skating {100.0 * source_skate:.1f}%"
     )
     print(f"{'variant':>12s} {'azimuth':>7s} " + " ".join(f"{k:>8s}" for k in METRICS) + "      s")
     summary: dict[str, float] = {}

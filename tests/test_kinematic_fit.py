@@ -182,3 +182,23 @@ def test_scene_sdf_is_rebuilt_only_when_the_feet_leave_its_box(body, walk_obs, m
             motion_prior="none")  # fmt: skip
         counts[margin] = len(builds)
     assert counts[0.6] == 1 and counts[0.0] >= 2, counts
+
+
+def test_skating_term_holds_the_fitted_stance_foot_still(body, walk_obs):
+    """Where the true foot is planted, the fitted foot's sole point jitters with the monocular depth of
+    the body unless the stage-4 skating term holds it (measured: 1.24 -> 0.55 m/s mean speed over the
+    48 planted frames)."""
+    m = synthetic.place_on_ground(clip("walk", 30), body)
+    truth = foot_points(body, synthetic.pose(m, body), torch.as_tensor(m.shape), FitConfig.default()).numpy()
+    step = lambda p: np.linalg.norm(np.diff(p[..., :2], axis=0), axis=-1) * 30.0  # noqa: E731
+    planted = (step(truth) < 0.15) & (truth[1:, :, 2] < 0.02)
+    speed = {}
+    for on in (False, True):
+        cfg = FitConfig.default(iterations_scale=0.5, sdf_resolution=32)
+        for stage in cfg.stages:
+            stage.skate *= on
+        r = fit(walk_obs, walk_obs.camera, body, scene=plane_mesh(0.0), config=cfg, progress=False)
+        sole = foot_points(body, synthetic.pose(r.motion, body), torch.as_tensor(r.motion.shape), cfg)
+        speed[on] = float(step(sole.numpy())[planted].mean())
+        assert on == ("skate" in r.history[-1])
+    assert planted.sum() > 20 and speed[True] < 0.6 * speed[False], speed

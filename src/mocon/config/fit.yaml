@@ -15,11 +15,24 @@
 #   1e4 1e4 1e4 1e5 shipped  72.9 / 43.5 /  5.2 (jump 5.6)      82.6 / 39.3 /  2.3
 #   1e5 1e5 1e5 1e5          73.0 / 41.4 /  3.3                 85.4 / 43.3 /  2.1
 # (off in stage 1, 1e4 after: jump 44.2 mm deep with the motion prior; stages 3-4 only: 67.4.)
+# skate (ours, stage 4): weight of sum_t sum_f c_tf ||(x_t+1,f - x_tf)_xy||^2 (m^2), the horizontal step of
+# each sole point weighted by how close it is to the surface at both frames (c = 1 - height /
+# contact_height, >= 0; held constant in the gradient). Without it the fitted stance foot jitters with the
+# body's monocular depth (demo walk: 4-10 cm per frame along the camera axis; where the true foot is
+# planted the fit's moves at 1.25 m/s). Measured 0 / 1e4 / 1e5 (1e6 lifts the feet off the floor to
+# escape the term: e_fz 20 -> 47 mm):
+#   make demo fit (MPJPE / PA-MPJPE / e_S mm, skating, planted-foot speed m/s): 52.3 / 41.4 / 10.0, 1.00,
+#     1.25 | 52.0 / 40.9 / 8.1, 0.79, 0.60 | 52.1 / 42.0 / 8.5, 0.87, 0.44 (also in stage 3: no change)
+#   its physical result against the truth (`mocon demo --trials 1 --seed S`, seeds 0-5, mean MPJPE /
+#     PA-MPJPE / e_S / e_fz): 59.0 / 44.5 / 9.92 / 34.1 | 55.9 / 44.1 / 9.81 / 33.7 | 59.1 / 45.9 / 9.65 / 33.8
+#   bench/fit_real.py (MPJPE / PA-MPJPE / e_S / e_fz / pen mm, skating %; the source's 21.7%):
+#     109.5 / 72.4 / 25.5 / 30.1 / 23.4, 98.5 | 108.0 / 72.0 / 22.1 / 29.9 / 20.3, 97.0 |
+#     109.2 / 71.9 / 22.2 / 30.5 / 21.7, 91.4
 stages:
   - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
   - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
   - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0}
 
 optimizer:
   history_size: 20        # L-BFGS memory
@@ -96,6 +109,7 @@ interaction:
   # motion prior and no leg residual the fit has no penetration without the term (18.7 / 0.1) and the
   # term made it worse (25.2 / 2.4): fixed by the stage-4 leg residual (prior.residual_joints).
   lowest_foot_only: true
+  contact_height: 0.03    # m: skate (stage 4): a sole point this high above the surface is free
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
   # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.

@@ -9,6 +9,7 @@ The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's ta
       + w_smooth sum_t (||D2 theta_t||^2 + ||D2 R_t||_F^2 + ||a D2 tau_t||^2)             (eq. 3)
       + w_scene sum_t sum_f rho_GM(SDF(x_tf))                                          (eq. 4)
       + w_pen sum_t sum_p max(0, -SDF(y_tp))^2                                         (ours)
+      + w_skate sum_t sum_f c_tf ||(x_{t+1,f} - x_tf)_xy||^2                           (ours)
 
 with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, ``p_tk`` and ``c_tk``
 the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
@@ -21,6 +22,12 @@ scene SDF at the points ``y_tp`` of :func:`penetration_points` (the 24 joints an
 every frame): zero above the surface and, unlike the robust contact term, growing with the depth, so
 that the deepest violations are pushed out hardest; it is on in every stage with a ``penetration``
 weight, since each stage moves the body (the depth of a monocular view trades against its height).
+The skating term (ours, a contact-velocity term as in HuMoR or PhysCap, without a contact detector) holds
+a sole point that is on the scene still: ``c_tf = max(0, 1 - max(h_tf, h_t+1,f) / contact_height)``
+with ``h = max(0, SDF(x))`` the point's height above the surface at both frames, taken from the current
+estimate and held constant in the gradient (a foot is not lifted to escape it), times the point's
+horizontal step between the frames. Without it the fitted stance foot jitters with the monocular depth
+of the body (4-10 cm per frame along the camera axis on the demo walk) and a tracker cannot follow it.
 With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
 the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
 pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
@@ -87,6 +94,7 @@ class Stage:
     iterations: int
     residual: float = 0.0  # weight of ||delta||^2 of the per-frame pose residual (latent prior only)
     penetration: float = 0.0  # weight of the one-sided squared hinge below the scene surface
+    skate: float = 0.0  # weight of the horizontal steps of sole points on the scene surface
 
 
 @dataclass
@@ -109,6 +117,7 @@ class FitConfig:
     interaction_scale: float = 1.0
     lowest_point_per_foot: bool = True
     lowest_foot_only: bool = False
+    contact_height: float = 0.03  # m: a sole point this high above the surface has no skating weight
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
@@ -480,6 +489,12 @@ class _Problem:
             if cfg.lowest_foot_only:  # per frame only the lower foot: the swing foot is left free
                 d = d.min(dim=1).values
             terms["interaction"] = geman_mcclure(d, cfg.sigma).sum()
+        if stage.skate > 0 and self.sdf is not None and out.joints.shape[0] >= 2:
+            sole = foot_points(self.body, out, self.shape, cfg)  # (T, 4, 3)
+            with torch.no_grad():
+                h = self.sdf.sample(sole).clamp(min=0.0)
+                c = (1.0 - torch.maximum(h[1:], h[:-1]) / cfg.contact_height).clamp(min=0.0)
+            terms["skate"] = (c * ((sole[1:, :, :2] - sole[:-1, :, :2]) ** 2).sum(-1)).sum()
         return terms
 
     def loss(self, stage: Stage) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -493,6 +508,7 @@ class _Problem:
             "interaction": stage.interaction * self.cfg.interaction_scale,
             "residual": stage.residual,
             "penetration": stage.penetration,
+            "skate": stage.skate,
         }
         total = sum(weights[k] * v for k, v in terms.items())
         return total, terms  # type: ignore[return-value]
@@ -551,8 +567,8 @@ def fit(
         for stage in cfg.stages:
             stage = Stage(**{**stage.__dict__, "interaction": stage.interaction if interaction else 0.0})
             if scene is None:
-                stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0})
-            if stage.interaction > 0 or stage.penetration > 0:
+                stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0, "skate": 0.0})
+            if stage.interaction > 0 or stage.penetration > 0 or stage.skate > 0:
                 with torch.no_grad():
                     feet = foot_points(body, prob.forward(), prob.shape, cfg).numpy()
                 if prob.sdf is None or not _inside(prob.sdf, feet):
