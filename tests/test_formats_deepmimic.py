@@ -147,3 +147,30 @@ def test_smpl_directions_skeleton_error_is_rest_geometry_only():
     err_mm = 1000 * np.linalg.norm(joints.numpy()[:, smpl] - pos[:, links] @ Y_UP_TO_Z_UP.T, axis=-1)
     assert err_mm.mean() < 30.0 and err_mm.max() < 60.0
     assert err_mm.std(axis=0).max() < 0.5  # no pose-dependent error: the motion itself is reproduced
+
+
+def test_retargeted_stance_feet_keep_the_clips_level_orientation():
+    """On FreeBody the walk's planted feet keep the clip's orientation: their ankle-to-toe bone is at
+    FreeBody's own rest angle below the horizontal (the foot box level), not 7.2 deg steeper as with
+    DeepMimic's fixed toe guess (median over the planted frames 18.9 deg, the rest skeleton's 19.4;
+    with the guess 26.2)."""
+    from mocon.body import load_body_model
+
+    body = load_body_model("free")
+    rest = body.rest_joints(body.zero_shape()).detach().numpy()
+    m = dm.load_deepmimic("walk", fps=30.0, body=body)
+    j = forward_kinematics(torch.as_tensor(m.poses), torch.as_tensor(m.trans), torch.as_tensor(rest))[0]
+    j = j.numpy()
+    angles = []
+    for side in ("left", "right"):
+        a, f = JOINT_INDEX[f"{side}_ankle"], JOINT_INDEX[f"{side}_foot"]
+        v = j[:, f] - j[:, a]
+        speed = np.linalg.norm(np.diff(j[:, f, :2], axis=0), axis=-1) * 30.0
+        low = j[1:, f, 2] < j[:, f, 2].min() + 0.01
+        ang = np.degrees(np.arctan2(-v[1:, 2], np.linalg.norm(v[1:, :2], axis=-1)))
+        angles.append(ang[(speed < 0.05) & low])
+    planted = np.concatenate(angles)
+    rv = rest[JOINT_INDEX["left_foot"]] - rest[JOINT_INDEX["left_ankle"]]
+    rest_angle = np.degrees(np.arctan2(-rv[1], np.hypot(rv[0], rv[2])))
+    assert len(planted) > 20
+    assert abs(np.median(planted) - rest_angle) < 2.5, (np.median(planted), rest_angle)

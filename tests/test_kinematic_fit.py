@@ -106,8 +106,9 @@ def test_scene_terms_lower_foot_height_error_and_penetration_on_stairs(body, sta
 def test_no_foot_ends_below_the_floor_on_a_jump(body):
     """The crouch and take-off of DeepMimic's jump seen by a virtual camera (2 px noise): without the
     penetration term the fit sinks the feet into the floor (the depth of a monocular view trades against
-    height; 3.3 cm with the shipped motion model, ~20 cm with the previous weights); with it no sole
-    point ends more than 1 cm under the surface (8.8 mm)."""
+    height; 1.7 cm with the shipped motion model and the jump's feet retargeted level, 3.3 cm before,
+    ~20 cm with the previous weights); with it no sole point ends more than 1 cm under the surface (3.4
+    mm; 8.8 before)."""
     jump = load_deepmimic("jump", fps=30.0, body=body).slice(0, 30)
     obs = synthetic.observe(synthetic.place_on_ground(jump, body), body, noise_px=2.0, dropout=0.05)
     deepest = {}
@@ -120,8 +121,8 @@ def test_no_foot_ends_below_the_floor_on_a_jump(body):
         sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
         deepest[on] = -float(sole[..., 2].min())
         assert on or "penetration" not in r.history[-1]
-    assert deepest[False] > 0.02, deepest
-    assert deepest[True] < 0.01, deepest
+    assert deepest[False] > 0.01, deepest
+    assert deepest[True] < 0.01 and deepest[True] < 0.5 * deepest[False], deepest
 
 
 def test_bad_keypoints_raise(body, walk_obs):

@@ -123,12 +123,13 @@ def test_lead_targets_feed_the_reference_velocity_forward():
 
 
 def test_reference_is_grounded_on_flat_ground(dyn):
-    """The DeepMimic walk on this character sinks ~17 mm into the floor; grounding lifts it so the
-    lowest foot point over the clip touches z = 0, and the tracker shifts its reference by that."""
+    """The DeepMimic walk on this character sinks ~5 mm into the floor (17 mm when the retarget turned
+    its feet 7.2 deg toe-down); grounding lifts it so the lowest foot point over the clip touches z = 0,
+    and the tracker shifts its reference by that."""
     ref = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints)
     s = dyn.reference_states(ref)
     off = dyn.ground_offset(s)
-    assert -0.05 < off < -0.005
+    assert -0.05 < off < -0.002
     s2 = s.copy()
     s2[:, 2] -= off
     assert abs(dyn.ground_offset(s2)) < 1e-9
@@ -188,8 +189,8 @@ def test_support_puts_the_hovering_still_foot_down_and_leaves_the_swing(dyn):
     upper = [3, 6, 9, 12, 15, 16, 17, 18, 19, 20, 21]
     rel, rel0 = (f.joints[:, upper] - f.joints[:, :1] for f in (tr.ref_feat, tr.clip_feat))
     np.testing.assert_allclose(rel, rel0, atol=1e-9)
-    # re-grounding after a penetrating foot is lifted moves the root a few mm at most
-    assert np.abs(tr.ref_feat.joints[:, 0] - tr.clip_feat.joints[:, 0]).max() < 5e-3
+    # re-grounding after a penetrating foot is lifted moves the root a few mm at most (6.2 mm)
+    assert np.abs(tr.ref_feat.joints[:, 0] - tr.clip_feat.joints[:, 0]).max() < 8e-3
     # the offsets: a still foot 2 cm up comes down 2 cm; one 10 cm up, or moving at 1 m/s, stays
     t = 5
     lows = np.tile([[0.02, 0.0]], (t, 1))

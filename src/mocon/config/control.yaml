@@ -57,7 +57,14 @@ grounding:
 # skating 0.94 / 0/2 (20 of 25 frames): not taken. Retargeting the feet by orientation (the clip's
 # level feet, mocon.formats.deepmimic), walk / run / jump / kick / punch, 2 trials: 26.2 mm, skating
 # 0.96 / 1/2 75.4 mm / 30 of 54 / 28 of 47 / 2/2 30.3 mm (against 22.7, 0.91 / 2/2 59.6 / 32 / 37 /
-# 29.3): not taken either.
+# 29.3): not taken either. Since then the retarget itself keeps the clip's level feet (the toe base at
+# the target's foot angle, mocon.formats.deepmimic.target_toe_drop: a correction of the retarget, the
+# references change with it). With the lookahead, 10 trials walk / run, 5 jump / kick / punch (success,
+# MPJPE / W-MPJPE / e_S mm, skating (clip's); frames reached where 0/5), toe-down -> level: walk 10/10
+# 22.3 / 72.2 / 7.59, 0.92 (0.03) -> 10/10 22.8 / 75.1 / 7.49, 0.94 (0.03); run 6/10 47.9 / 178.1 / 14.93,
+# 0.82 (0.75) -> 9/10 50.7 / 191.5 / 15.41, 1.00 (0.80) (the 6 trials both finish: 47.9 -> 50.7); jump
+# 35 -> 33 of 54; kick 39 -> 33 of 47; punch 5/5 29.1 / 170.1 / 10.29, 0.94 (0.64) -> 5/5 29.8 / 178.1 /
+# 9.99, 0.94 (0.62). make demo (6 seeds, against its truth, level now too): 55.9 -> 53.3 mm.
 support_feet: true
 support:
   height: [0.03, 0.06]   # m: a foot's lowest point this close to the ground is moved fully / not at all

@@ -36,11 +36,13 @@ Conversion (see :mod:`mocon.formats.retarget` for the general rule):
   imports as SMPL shoulders rotated arms-down and every arm joint lands where DeepMimic's does.
 * Wrists (fixed in DeepMimic), feet and hands follow their parent (local identity).
 * Ankles are matched by the ankle-to-toe bone like every other joint. DeepMimic has no toe: its toe
-  point (:func:`source_rest_points`) is a guess, 27 deg below the horizontal against FreeBody's 19
-  deg, so on FreeBody every foot turns 7.2 deg toe-down from the clip's (the clip's midstance feet are
-  level within 2 deg; the retargeted walk's stand 4-10 deg toe-down, on their front edges). Keeping
-  the clip's foot orientation instead (an identity rest offset on the ankles) tracked worse; see
-  ``config/control.yaml`` (``support_feet``).
+  base (:func:`source_rest_points`) is put ``TOE_FORWARD`` in front of the ankle at the target skeleton's
+  own rest angle below the horizontal (:func:`target_toe_drop`; FreeBody 19.4 deg), so the retargeted
+  foot keeps the clip's orientation (the clip's midstance feet are level within 2 deg, as a real
+  person's are). A fixed guess of 27 deg (``TOE_DROP`` below the ankle, still used without a target)
+  turned every foot 7.2 deg toe-down on FreeBody: the retargeted walk stood 4-10 deg toe-down on its
+  front edges, the character's stance grounding lifted the clip 12-26 mm to put those edges on the
+  floor, and a flat-footed physical foot was 3 cm off the truth's foot height.
 
 Retargeting is exact (to float precision) for :func:`rest_joints` (DeepMimic's bone lengths and
 directions with SMPL's T-pose arms); with another rest skeleton (a body model's) the rotations are
@@ -135,6 +137,8 @@ MATCHED_JOINTS: dict[str, str] = {
 }  # fmt: skip
 
 HAND_LENGTH = 0.08  # m, wrist to SMPL hand joint (DeepMimic has no hand)
+TOE_FORWARD = 0.10  # m, ankle to the SMPL toe base, forward (DeepMimic has no toe)
+TOE_DROP = 0.05  # m, ankle to the toe base, down, when no target skeleton gives its angle
 
 
 def _dm_rest_links() -> np.ndarray:
@@ -146,13 +150,13 @@ def _dm_rest_links() -> np.ndarray:
     return pos
 
 
-def _dm_rest_smpl_points() -> np.ndarray:
+def _dm_rest_smpl_points(toe_drop: float = TOE_DROP) -> np.ndarray:
     """(24, 3) where each SMPL joint sits on DeepMimic's zero-pose skeleton (DM body frame, metres).
 
     Joints DeepMimic lacks are placed on its segments: spine1/2 at 1/3 and 2/3 of the root-chest
     segment, collars at shoulder height 35 % of the way out, head 0.10 m above the neck joint (the head
-    sphere's centre is 0.175 m up), feet (toe bases) 0.10 m forward and 0.05 m below the ankle, hands
-    :data:`HAND_LENGTH` beyond the wrist along the forearm.
+    sphere's centre is 0.175 m up), feet (toe bases) ``TOE_FORWARD`` forward and ``toe_drop`` below the
+    ankle, hands :data:`HAND_LENGTH` beyond the wrist along the forearm.
     """
     links = _dm_rest_links()
     li = {n: links[DM_LINKS.index(n)] for n in DM_LINKS}
@@ -169,14 +173,30 @@ def _dm_rest_smpl_points() -> np.ndarray:
             sh[1] - li["chest"][1],
             0.35 * sh[2],
         ]
-        pts[JOINT_INDEX[f"{side}_foot"]] = li[f"{side}_ankle"] + [0.10, -0.05, 0.0]
+        pts[JOINT_INDEX[f"{side}_foot"]] = li[f"{side}_ankle"] + [TOE_FORWARD, -toe_drop, 0.0]
         pts[JOINT_INDEX[f"{side}_hand"]] = li[f"{side}_wrist"] + [0.0, -HAND_LENGTH, 0.0]
     return pts
 
 
-def source_rest_points() -> np.ndarray:
-    """(24, 3) DeepMimic's zero pose (arms down) as SMPL joints, SMPL body frame, pelvis at the origin."""
-    return _dm_rest_smpl_points() @ B_SMPL_TO_DM  # rows: B^T p
+def target_toe_drop(target_rest: np.ndarray) -> float:
+    """How far below DeepMimic's ankle (m) its toe base goes, ``TOE_FORWARD`` in front of it, for the
+    ankle-to-toe bone to have the angle below the horizontal of ``target_rest``'s (24, 3), SMPL body
+    frame, +Y up; the mean over both feet: ``TOE_FORWARD tan(atan2(-v_y, ||v_xz||))``, ``v`` the
+    target's ankle-to-foot vector."""
+    t = np.asarray(target_rest, dtype=np.float64)
+    angles = []
+    for side in ("left", "right"):
+        v = t[JOINT_INDEX[f"{side}_foot"]] - t[JOINT_INDEX[f"{side}_ankle"]]
+        angles.append(np.arctan2(-v[1], np.hypot(v[0], v[2])))
+    return TOE_FORWARD * float(np.tan(np.mean(angles)))
+
+
+def source_rest_points(target_rest: np.ndarray | None = None) -> np.ndarray:
+    """(24, 3) DeepMimic's zero pose (arms down) as SMPL joints, SMPL body frame, pelvis at the origin;
+    the toe bases at ``target_rest``'s foot angle (:func:`target_toe_drop`), else ``TOE_DROP`` below the
+    ankles."""
+    drop = TOE_DROP if target_rest is None else target_toe_drop(target_rest)
+    return _dm_rest_smpl_points(drop) @ B_SMPL_TO_DM  # rows: B^T p
 
 
 def rest_joints() -> np.ndarray:
@@ -372,14 +392,15 @@ def retarget_frames(
     the body) is then the clip's, scaled by ``s``.
     """
     target = rest_joints() if target_rest is None else np.asarray(target_rest, dtype=np.float64)
+    src = source_rest_points(target)
     pos, rot = clip_forward_kinematics(frames)
     seg = Y_UP_TO_Z_UP @ rot[:, _SEGMENT] @ B_SMPL_TO_DM  # W Q B for each SMPL joint's link
     root = frames[:, 1:4] @ Y_UP_TO_Z_UP.T
     if not preserve_feet:
-        return retarget(seg, source_rest_points(), root, target, _SEGMENT)
+        return retarget(seg, src, root, target, _SEGMENT)
     s = leg_scale(target)
-    poses, trans = retarget(seg, source_rest_points(), s * root, target, _SEGMENT)
-    offsets = rest_offsets(target, source_rest_points(), _SEGMENT)
+    poses, trans = retarget(seg, src, s * root, target, _SEGMENT)
+    offsets = rest_offsets(target, src, _SEGMENT)
     ankles = {side: s * pos[:, DM_LINKS.index(f"{side}_ankle")] @ Y_UP_TO_Z_UP.T for side in LEGS}
     axes = {side: offsets[h].T @ KNEE_AXIS for side, (h, _, _) in LEGS.items()}
     poses, _ = solve_leg_ik(poses, trans, target, ankles, axes)
