@@ -479,22 +479,23 @@ class _Problem:
         terms["smooth"] = smooth
         if self.prior is not None and stage.residual > 0:
             terms["residual"] = (self.residual**2).sum()
-        if stage.penetration > 0 and self.sdf is not None:
-            depth = torch.relu(-self.sdf.sample(penetration_points(self.body, out, self.shape, cfg)))
-            terms["penetration"] = (depth**2).sum()
-        if stage.interaction > 0 and self.sdf is not None:
-            d = self.sdf.sample(foot_points(self.body, out, self.shape, cfg))  # (T, 4)
-            if cfg.lowest_point_per_foot:  # each foot's contact: the lower of its heel and toe points
-                d = torch.minimum(d[:, :2], d[:, 2:])
-            if cfg.lowest_foot_only:  # per frame only the lower foot: the swing foot is left free
-                d = d.min(dim=1).values
-            terms["interaction"] = geman_mcclure(d, cfg.sigma).sum()
-        if stage.skate > 0 and self.sdf is not None and out.joints.shape[0] >= 2:
-            sole = foot_points(self.body, out, self.shape, cfg)  # (T, 4, 3)
-            with torch.no_grad():
-                h = self.sdf.sample(sole).clamp(min=0.0)
+        if self.sdf is not None and (stage.penetration > 0 or stage.interaction > 0 or stage.skate > 0):
+            points = penetration_points(self.body, out, self.shape, cfg)  # (T, 28, 3): joints, then soles
+            dist = self.sdf.sample(points)  # (T, 28)
+            sole, d = points[:, -4:], dist[:, -4:]  # the 4 sole points (foot_points) and their SDF
+            if stage.penetration > 0:
+                terms["penetration"] = (torch.relu(-dist) ** 2).sum()
+            if stage.interaction > 0:
+                di = d
+                if cfg.lowest_point_per_foot:  # each foot's contact: the lower of its heel and toe points
+                    di = torch.minimum(di[:, :2], di[:, 2:])
+                if cfg.lowest_foot_only:  # per frame only the lower foot: the swing foot is left free
+                    di = di.min(dim=1).values
+                terms["interaction"] = geman_mcclure(di, cfg.sigma).sum()
+            if stage.skate > 0 and out.joints.shape[0] >= 2:
+                h = d.detach().clamp(min=0.0)  # held constant in the gradient
                 c = (1.0 - torch.maximum(h[1:], h[:-1]) / cfg.contact_height).clamp(min=0.0)
-            terms["skate"] = (c * ((sole[1:, :, :2] - sole[:-1, :, :2]) ** 2).sum(-1)).sum()
+                terms["skate"] = (c * ((sole[1:, :, :2] - sole[:-1, :, :2]) ** 2).sum(-1)).sum()
         return terms
 
     def loss(self, stage: Stage) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
