@@ -392,7 +392,7 @@ def retarget_frames(
     the body) is then the clip's, scaled by ``s``.
     """
     target = rest_joints() if target_rest is None else np.asarray(target_rest, dtype=np.float64)
-    src = source_rest_points(target)
+    src = source_rest_points(target_rest)  # no target: DeepMimic's own skeleton, toe at TOE_DROP
     pos, rot = clip_forward_kinematics(frames)
     seg = Y_UP_TO_Z_UP @ rot[:, _SEGMENT] @ B_SMPL_TO_DM  # W Q B for each SMPL joint's link
     root = frames[:, 1:4] @ Y_UP_TO_Z_UP.T
