@@ -9,6 +9,7 @@ from conftest import stand
 from mocon.body.skeleton import JOINT_NAMES, MOVABLE_JOINTS, PHYSICAL_JOINTS
 from mocon.character import build_character, character_config
 from mocon.cli import main
+from mocon.errors import MoconError
 from mocon.sim import Simulator, compile_model
 from mocon.sim.mjcf import character_mjcf
 
@@ -33,7 +34,9 @@ def test_model_matches_the_paper_tables(char):
     for i in range(m.nu):
         joint = m.actuator(i).name.rsplit("_", 1)[0]
         assert m.actuator_gainprm[i, 0] == conf["joints"][joint]["kp"]
-        assert -m.actuator_biasprm[i, 2] == conf["joints"][joint]["kd"]
+        # Kd shared between the actuator's kv and the joint's passive damping (mujoco.damping_share)
+        damping = m.dof_damping[m.jnt_dofadr[m.actuator_trnid[i, 0]]]
+        assert -m.actuator_biasprm[i, 2] + damping == pytest.approx(conf["joints"][joint]["kd"])
         assert m.actuator_forcerange[i, 1] == conf["joints"][joint]["force_limit"]
     # rest pose stands on the floor: feet touch z = 0 without penetrating
     d = mujoco.MjData(m)
@@ -108,6 +111,35 @@ def test_placeholder_inertia_diverges_at_240hz_shape_inertia_does_not(body):
     assert _max_speed_in_free_fall(build_character(body, config=_config(0.001, armature=0.0))) == np.inf
     assert _max_speed_in_free_fall(build_character(body, config=_config(0.001, armature=0.01))) < 60.0
     assert _max_speed_in_free_fall(build_character(body, config=_config("shape", armature=0.0))) < 60.0
+
+
+def _ankle_speeds_in_the_air(ch, steps=12) -> np.ndarray:
+    """|w| of the left ankle's flexion (rad/s) per step of a character in the air, no gravity, whose
+    ankle starts at 10 rad/s with every PD target at the current pose: Kd w alone saturates the
+    ankle's 100 N m limit."""
+    m = compile_model(ch)
+    m.opt.gravity[:] = 0.0
+    d = mujoco.MjData(m)
+    d.qpos[2] = 30.0
+    dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "left_ankle")]
+    d.qvel[dof] = 10.0
+    out = []
+    for _ in range(steps):
+        mujoco.mj_step(m, d)
+        out.append(d.qvel[dof])
+    return np.array(out)
+
+
+def test_saturated_damping_chatters_unless_shared_with_the_joint(body):
+    """With all of Kd in the clamped actuator, MuJoCo integrates the saturated damping explicitly and
+    the foot flips between about +-10 rad/s every step for ever; half of Kd as joint damping (implicit)
+    brings it to rest within a few steps."""
+    chatter = _ankle_speeds_in_the_air(build_character(body, config=_config(damping_share=0.0)))
+    assert (np.abs(chatter[-4:]) > 5.0).all() and (np.sign(chatter[1:]) != np.sign(chatter[:-1])).all()
+    settled = _ankle_speeds_in_the_air(build_character(body, config=_config(damping_share=0.5)))
+    assert np.abs(settled[-4:]).max() < 0.5
+    with pytest.raises(MoconError, match="damping_share"):
+        compile_model(build_character(body, config=_config(damping_share=1.5)))
 
 
 def test_cli_writes_a_loadable_model(tmp_path, capsys):

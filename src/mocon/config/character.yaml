@@ -88,6 +88,22 @@ mujoco:
   # walk + kick, uniform, N=200, K=10, 3 trials: armature 0.001 0.91 / 0.34 s per frame (invalid
   # rollouts redrawn), 0.003 0.21 s, 0.01 0.09 s and the best MPJPE (walk 48 mm against 58 / 53).
   armature: 0.01
+  # Share of each joint's Kd given to the joint as passive damping (MuJoCo's dof damping, always
+  # implicit) instead of the position actuator's kv. MuJoCo drops a clamped actuator's velocity
+  # derivative from the implicit step, so once Kd w alone exceeds the force limit the damping is
+  # explicit: at Kd dt / I > 2 (ankle: 30 / 240 / 0.022 kg m^2 = 5.7) a foot in the air keeps
+  # flipping between +10 and -9.3 rad/s every step for ever. Unclamped the PD is the paper's
+  # (tau = Kp e - Kd w); clamped, tau = clamp(Kp e - (1 - s) Kd w) - s Kd w.
+  # 0.5 (the cycle cannot exist at any link inertia): the tracked walk's stance feet chatter 4.3 ->
+  # 1.2 rad/s (mean |w_k - w_k-1| per step, the same states re-simulated), skating unchanged. Uniform,
+  # N=1000, K=20 (bench/fidelity.py; success, MPJPE / W-MPJPE / e_S mm, skating; frames reached where
+  # 0/2), 0 -> 0.5: walk (3 trials) 3/3 21.0 / 66.5 / 7.19, 0.90 -> 3/3 20.7 / 71.8 / 7.29, 0.94; run (3)
+  # 2/3 50.1 / 205.5 / 14.84, 5.3 restarts -> 3/3 52.4 / 174.3 / 16.99, 1.0; jump (2) 32 -> 38 of 54
+  # frames; kick (2) 28 -> 44 of 47; punch (2) 2/2 30.2 / 164.4 / 9.71 -> 2/2 31.3 / 182.0 / 11.20;
+  # make demo, seeds 0-3 (MPJPE / e_S / e_fz against the truth) 53.9 / 10.10 / 32.3 -> 56.3 / 10.02 /
+  # 28.3, and with smooth_fitted_depth 0.2 53.1 / 9.52 / 26.2 -> 54.4 / 9.97 / 28.6. The clips get
+  # further, the poses are no closer: 0 stays.
+  damping_share: 0.0
   # The PD error of the ball joints' position actuators (mocon.sim.rollout.geodesic_ctrl): "rotvec"
   # (MuJoCo's: target rotation vector minus the joint's) or "geodesic" (the local rotation to the
   # target at the frame's start, as a spherical-joint PD means). On the tracked run the rotvec error

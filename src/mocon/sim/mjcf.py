@@ -32,6 +32,7 @@ import numpy as np
 
 from mocon.body.skeleton import FEET, JOINT_NAMES
 from mocon.character.builder import CANONICAL_TO_WORLD, MERGED_INTO, Character, Link, fitted_capsule
+from mocon.errors import MoconError
 from mocon.sim.terrain import Plane, _f, _v
 
 # Contact bits: character geoms (2) collide with terrain geoms (1) but not with each other.
@@ -64,6 +65,9 @@ def character_mjcf(character: Character, terrain: Any = None, *, name: str = "mo
     solref = " ".join(_f(x) for x in mj["solref"])
     solimp = " ".join(_f(x) for x in mj["solimp"])
     armature = _f(float(mj["armature"]))
+    share = float(mj["damping_share"])
+    if not 0.0 <= share <= 1.0:
+        raise MoconError(f"character.yaml mujoco.damping_share must be in [0, 1], got {share}")
     children: dict[int, list[Link]] = {}
     for link in character.links[1:]:
         children.setdefault(link.parent, []).append(link)
@@ -79,7 +83,10 @@ def character_mjcf(character: Character, terrain: Any = None, *, name: str = "mo
         else:
             out.append(f'{pad}<body name="{link.name}" pos="{_v(link.offset)}">')
             if link.kind == "ball":
-                out.append(f'{pad}  <joint name="{link.joint}" type="ball" armature="{armature}"/>')
+                out.append(
+                    f'{pad}  <joint name="{link.joint}" type="ball" armature="{armature}" '
+                    f'damping="{_f(share * link.kd)}"/>'
+                )
         out.append(
             f'{pad}  <inertial pos="{_v(link.box_center)}" mass="{_f(link.mass)}" '
             f'diaginertia="{_v(link.inertia)}"/>'
@@ -109,7 +116,7 @@ def character_mjcf(character: Character, terrain: Any = None, *, name: str = "mo
             gear = " ".join("1" if i == k else "0" for i in range(6))
             act.append(
                 f'    <position name="{link.joint}_{axis}" joint="{link.joint}" gear="{gear}" '
-                f'kp="{_f(link.kp)}" kv="{_f(link.kd)}" forcerange="{_f(-link.force_limit)} '
+                f'kp="{_f(link.kp)}" kv="{_f((1.0 - share) * link.kd)}" forcerange="{_f(-link.force_limit)} '
                 f'{_f(link.force_limit)}"/>'
             )
     sensors = [f'    <touch name="{JOINT_NAMES[f]}_touch" site="{JOINT_NAMES[f]}_touch"/>' for f in FEET]
