@@ -39,9 +39,10 @@ def _view(walk, body, h, pitch, focal_scale, distance, azimuth, seed=0):
 
 
 # (camera height m, pitch deg down, focal / image-size guess, distance m, azimuth deg): walks that come
-# nearer or go away, and whether the focal length is determined (else held at the image-size guess).
-CASES = [(0.8, 0.0, 1.0, 4.0, -60.0, False), (1.5, 10.0, 1.0, 4.0, -45.0, False),
-         (2.0, 20.0, 0.8, 3.3, -60.0, True)]  # fmt: skip
+# nearer or go away, whether the focal length is determined (else held at the image-size guess), and
+# the bound on the height's error (m): 15 cm, but 20 cm where the focal length is solved as well.
+CASES = [(0.8, 0.0, 1.0, 4.0, -60.0, False, 0.15), (1.5, 10.0, 1.0, 4.0, -45.0, False, 0.15),
+         (2.0, 20.0, 0.8, 3.3, -60.0, True, 0.20)]  # fmt: skip
 # Walks across the view at one distance: the height is not determined (the standard test camera's
 # 1.2 m level, and 1.5 m / 10 deg down).
 ACROSS = [(1.2, 0.0, 1.0, 4.5, -90.0), (1.5, 10.0, 1.0, 4.0, -90.0)]
@@ -50,13 +51,13 @@ ACROSS = [(1.2, 0.0, 1.0, 4.5, -90.0), (1.5, 10.0, 1.0, 4.0, -90.0)]
 @pytest.mark.parametrize("case", CASES)
 def test_estimate_recovers_a_virtual_camera(walk, body, case):
     """3 px noise, 5% drop-outs. Measured (experiments/camera_estimate_synthetic.py, seed 0): height
-    +3.8 / -3.7 / -9.3 %, pitch +0.3 / -1.1 / -1.3 deg, focal held / held / -13 %."""
-    *view, focal_free = case
+    +3.8 / -3.7 / -9.3 % (+3 / -6 / -19 cm), pitch +0.3 / -1.1 / -1.3 deg, focal held / held / -13 %."""
+    *view, focal_free, height_bound = case
     h, pitch, fs, dist, az = view
     obs = _view(walk, body, *view)
     est = estimate_camera(obs.keypoints, obs.camera.width, obs.camera.height, body)
     assert list(est.held) == ([] if focal_free else ["focal"]), est.summary()
-    assert abs(est.height_m / h - 1.0) < 0.15, est.summary()
+    assert abs(est.height_m - h) < height_bound, est.summary()
     assert abs(est.pitch_deg - pitch) < 4.0, est.summary()
     assert abs(est.focal_px / (fs * F0) - 1.0) < 0.15, est.summary()
     assert abs(est.roll_deg) < 3.0, est.summary()
