@@ -17,6 +17,20 @@ def test_look_at_projects_target_to_centre_and_up_is_up():
     assert np.allclose(cam.center, (0, -4, 1))
 
 
+def test_ground_axis_is_the_horizontal_viewing_direction():
+    """A camera 2 m up looking down at a point 4 m away along +Y (and along +X) sees depth along the
+    horizontal direction towards it; one looking straight down gives its image's up direction."""
+    np.testing.assert_allclose(Camera.look_at((0.0, -4.0, 2.0), (0.0, 0.0, 0.5), 640, 480).ground_axis(),
+                               (0.0, 1.0, 0.0), atol=1e-12)  # fmt: skip
+    np.testing.assert_allclose(Camera.look_at((-3.0, 1.0, 1.0), (1.0, 1.0, 1.0), 640, 480).ground_axis(),
+                               (1.0, 0.0, 0.0), atol=1e-12)  # fmt: skip
+    down = Camera(K=np.diag([500.0, 500.0, 1.0]), R=np.diag([1.0, -1.0, -1.0]), t=np.array([0.0, 0.0, 3.0]),
+                  width=640, height=480)  # fmt: skip
+    axis = down.ground_axis()
+    assert axis[2] == 0.0 and np.linalg.norm(axis) == pytest.approx(1.0)
+    assert down.project(np.array([[0.0, 0.0, 0.0], [*axis[:2], 0.0]]))[1, 1] < 240  # up in the image
+
+
 def test_torch_and_numpy_projection_agree_and_back_project_inverts():
     cam = Camera.look_at((1.0, -3.0, 1.5), (0.0, 0.5, 0.8), 1280, 720)
     pts = np.random.default_rng(0).normal(size=(5, 7, 3)) * 0.5 + np.array([0, 0.5, 1.0])

@@ -17,6 +17,24 @@ def _motion(t: int = 12, fps: float = 30.0) -> Motion:
     )
 
 
+def test_smoothing_along_a_direction_filters_only_that_component():
+    """A walk along +X with a 0.1 m jitter along the depth axis d = (0, 1, 0) every other frame: the
+    depth jitter is filtered away, X, Z and the poses are untouched."""
+    m = _motion(t=60)
+    m.trans[:, 0] = np.linspace(0.0, 2.0, 60)
+    m.trans[:, 1] = 0.5 + 0.1 * (-1.0) ** np.arange(60)
+    out = m.smoothed_along(np.array([0.0, 1.0, 0.0]), sigma=0.1)
+    np.testing.assert_array_equal(out.trans[:, [0, 2]], m.trans[:, [0, 2]])
+    np.testing.assert_array_equal(out.poses, m.poses)
+    assert np.abs(np.diff(out.trans[5:-5, 1])).max() < 0.01 < np.abs(np.diff(m.trans[:, 1])).min()
+    assert out.trans[:, 1].mean() == pytest.approx(0.5, abs=0.01)
+    # a steady walk along d keeps its path to the ends (padded by point reflection, not by the end frame)
+    np.testing.assert_allclose(m.smoothed_along(np.array([1.0, 0.0, 0.0]), 0.4).trans, m.trans, atol=1e-12)
+    assert m.smoothed_along(np.array([0.0, 1.0, 0.0]), 0.0) is m
+    with pytest.raises(MoconError, match="unit 3-vector"):
+        m.smoothed_along(np.array([0.0, 2.0, 0.0]), 0.1)
+
+
 def test_npz_round_trip_uses_amass_keys(tmp_path):
     m = _motion()
     path = tmp_path / "m.npz"

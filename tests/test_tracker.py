@@ -318,6 +318,32 @@ def test_a_fitted_reference_is_low_passed_by_its_own_setting():
     assert TrackSettings.from_config(fitted=True, smooth_reference=0.1).smooth_reference == 0.1
 
 
+def test_a_fitted_reference_is_smoothed_along_the_cameras_depth(dyn):
+    """A fitted walk whose root jitters 5 cm along the camera's depth every other frame (a monocular
+    fit's depth): tracked with the camera, the reference's root along the depth is low-passed by
+    smooth_fitted_depth and the other axes are left alone; a given reference is not touched."""
+    ref = load_deepmimic("walk", fps=30, body=load_body_model("free"))
+    cam = Camera.look_at((1.0, -5.0, 1.2), (1.0, 0.0, 0.9), 1280, 720)  # depth along +Y
+    jitter = ref.trans.copy()
+    jitter[:, 1] += 0.05 * (-1.0) ** np.arange(ref.num_frames)
+    noisy = Motion(poses=ref.poses, trans=jitter, shape=ref.shape, fps=ref.fps)
+    sigma = float(config.load("control")["smooth_fitted_depth"])
+    assert sigma > 0.0
+    tracked = {}
+    for fitted in (True, False):
+        st = TrackSettings.from_config(fitted=fitted, smooth_reference=0.0, ground_reference="none",
+                                       support_feet=False)  # fmt: skip
+        assert st.smooth_depth == (sigma if fitted else 0.0)
+        tr = Tracker(dyn, make_sampler("uniform"), st, camera=cam)
+        tr.setup(noisy, None)
+        tracked[fitted] = tr.ref.trans
+    np.testing.assert_array_equal(tracked[False], jitter)
+    np.testing.assert_allclose(tracked[True][:, [0, 2]], jitter[:, [0, 2]], atol=1e-12)
+    assert np.abs(tracked[True][:, 1] - ref.trans[:, 1]).mean() < 0.01  # the jitter is 0.05 m
+    with pytest.raises(MoconError, match="smooth_fitted_depth"):
+        TrackSettings.from_config(fitted=True, smooth_depth=-1.0)
+
+
 def test_lookahead_ranks_a_state_about_to_drift_away_behind_a_steady_one(dyn):
     """Two candidates at frame 10 of the walk: the reference state 3 cm to the side (a small L_sam) and
     the reference state itself with its root thrown sideways at 3 m/s (L_sam 0 when the velocity

@@ -124,6 +124,28 @@ class Motion:
         poses = Rotation.from_quat(q.reshape(-1, 4)).as_rotvec().reshape(self.poses.shape)
         return replace(self, poses=poses, trans=trans)
 
+    def smoothed_along(self, direction: np.ndarray, sigma: float) -> Motion:
+        """The motion with the root translation's component along the unit ``direction`` (3,) low-pass
+        filtered by a Gaussian of ``sigma`` seconds (zero phase), the rest unchanged:
+        ``x' = x + ((G_sigma * (x . d)) - x . d) d``. The filter acts on what is left after the
+        least-squares line through ``x . d`` over time (added back after), so that a steady motion along
+        ``d`` (a walk towards the camera) keeps its path and speed up to the ends, where padding by the
+        end frames would bend it. ``sigma = 0`` returns ``self``."""
+        if not (np.isfinite(sigma) and sigma >= 0):
+            raise MoconError(f"smoothing sigma must be a number of seconds >= 0, got {sigma}")
+        d = np.asarray(direction, dtype=np.float64)
+        if d.shape != (3,) or not np.isclose(np.linalg.norm(d), 1.0):
+            raise MoconError(f"smoothing direction must be a unit 3-vector, got {direction}")
+        if sigma == 0 or self.num_frames < 3:
+            return self
+        from scipy.ndimage import gaussian_filter1d
+
+        along = self.trans @ d
+        t = np.arange(self.num_frames, dtype=np.float64)
+        trend = np.polyval(np.polyfit(t, along, 1), t)
+        low = trend + gaussian_filter1d(along - trend, sigma * self.fps, mode="reflect")
+        return replace(self, trans=self.trans + (low - along)[:, None] * d[None])
+
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write an AMASS-style npz (atomically: a failed write leaves no file)."""
         arrays: dict[str, np.ndarray] = {

@@ -84,6 +84,17 @@ planted:                 # a reference foot the foot_slide term keeps in place (
 # tracked 19 / 30 / 39 / 39 of 39 frames.
 smooth_reference: 0.0
 smooth_fitted_reference: 0.033
+# A fitted reference's root along the camera's ground axis (the depth a monocular view cannot see;
+# mocon.kinematic.camera.Camera.ground_axis) gets a further Gaussian low-pass of this many seconds
+# (mocon.motion.Motion.smoothed_along: about its straight-line trend, so a walk towards the camera
+# keeps its speed) when the tracker has the camera. make demo's fitted walk crosses the view; its
+# root's depth velocity swings -0.8..+0.85 m/s (the truth's -0.16..0.15), 0.29 m/s in the first frame
+# after smooth_fitted_reference: the character kept that sideways momentum and ended 27 cm deeper than
+# the truth (seed 0). `mocon demo --trials 1 --seed S`, S = 0-7, means (MPJPE / PA-MPJPE / e_S / e_fz
+# mm against the truth, skating): 0 54.9 / 43.0 / 9.97 / 32.4, 0.96 (50.6-64.5); 0.4 54.0 / 42.7 /
+# 9.23 / 29.1, 0.94 (51.8-57.2). Padded by the end frames instead of about the trend (seeds 0-7): 0.1
+# (seeds 0-3) 54.4 / 42.7 / 9.46 / 27.1; 0.2 54.8 / 42.3 / 10.13 / 26.7; 0.4 54.2 / 42.4 / 9.46 / 29.9.
+smooth_fitted_depth: 0.4
 # The character starts in the reference's first state (supplement "Sampling details"), its velocities
 # finite differences of the reference, with the root's horizontal velocity offset so that the CoM moves
 # at the reference CoM's mean velocity over the first initial_com_window seconds

@@ -128,6 +128,7 @@ class TrackSettings:
     support_sigma: float = 1.0  # frames: Gaussian smoothing of the offsets
     escalate_restarts: bool = False  # repeated failures at the same frame restart further back
     smooth_reference: float = 0.0  # s: Gaussian low-pass of the reference before tracking (0: none)
+    smooth_depth: float = 0.0  # s: further low-pass of the root along the camera's ground axis (0: none)
     ramp_targets: bool = False  # PD target ramped over each frame from the previous one (else held)
     flat_stance_feet: str = "none"  # none | keep | replace: planted feet's ankle targets (flat_ankle_targets)
     initial_com_window: float = 0.0  # s: start at the reference CoM's mean velocity over this (0: its own)
@@ -139,7 +140,8 @@ class TrackSettings:
     def from_config(cls, fitted: bool = False, **overrides: Any) -> TrackSettings:
         """Settings from ``config/control.yaml`` with ``overrides``; ``fitted``: the reference was fitted
         to 2D keypoints (``mocon capture``, the evaluation's fitted references), so it is low-passed by
-        ``smooth_fitted_reference`` instead of ``smooth_reference`` (a fit jitters)."""
+        ``smooth_fitted_reference`` instead of ``smooth_reference`` (a fit jitters), and its root along the
+        camera's ground axis by ``smooth_fitted_depth`` (the monocular depth jitters most)."""
         c = config.load("control")
         s = cls(
             num_samples=int(c["num_samples"]),
@@ -165,6 +167,7 @@ class TrackSettings:
             support_sigma=float(c["support"]["sigma"]),
             escalate_restarts=bool(c.get("escalate_restarts", False)),
             smooth_reference=float(c["smooth_fitted_reference" if fitted else "smooth_reference"]),
+            smooth_depth=float(c["smooth_fitted_depth"]) if fitted else 0.0,
             ramp_targets=bool(c["ramp_targets"]),
             flat_stance_feet=str(c.get("flat_stance_feet", "none")),
             initial_com_window=float(c["initial_com_window"]),
@@ -188,6 +191,8 @@ class TrackSettings:
             raise MoconError(f"N (samples per frame) must be >= K={self.num_saved}, got {self.num_samples}")
         if not (np.isfinite(self.target_lead) and self.target_lead >= 0):
             raise MoconError(f"target_lead must be a number >= 0 (seconds), got {self.target_lead}")
+        if not (np.isfinite(self.smooth_depth) and self.smooth_depth >= 0):
+            raise MoconError(f"smooth_fitted_depth must be a number >= 0 (seconds), got {self.smooth_depth}")
         if not (np.isfinite(self.initial_com_window) and self.initial_com_window >= 0):
             raise MoconError(
                 f"initial_com_window must be a number >= 0 (seconds), got {self.initial_com_window}"
@@ -330,6 +335,8 @@ class Tracker:
         self.ref, self.kp = prepare_reference(motion, self.settings.sampling_hz, keypoints)
         self.ref_input = self.ref  # at the sampling rate, before smoothing
         self.ref = self.ref.smoothed(self.settings.smooth_reference)
+        if self.camera is not None:
+            self.ref = self.ref.smoothed_along(self.camera.ground_axis(), self.settings.smooth_depth)
         self._ground(motion.source)
         # what the tracking is measured against: the reference before its feet are supported
         self.clip_feat = self.dyn.features(self.ref_states)

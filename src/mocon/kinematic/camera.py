@@ -91,6 +91,16 @@ class Camera:
             raise MoconError(f"{source}: field 'R' is not a rotation matrix")
 
     # ----------------------------------------------------------------------------------------- geometry
+    def ground_axis(self) -> np.ndarray:
+        """(3,) the optical axis in the world, projected on the ground plane (z = 0) and normalised: the
+        horizontal direction in which a monocular view does not see depth. A camera looking straight
+        down has none and gives its image's up direction instead."""
+        axis = self.R[2].copy()  # camera z (viewing direction) in world coordinates
+        if np.hypot(axis[0], axis[1]) < 1e-6:
+            axis = -self.R[1].copy()
+        axis[2] = 0.0
+        return axis / np.linalg.norm(axis)
+
     @property
     def focal(self) -> float:
         """Mean focal length in pixels."""
