@@ -104,6 +104,36 @@ def test_reprojection_term_with_keypoints_and_resume(tmp_path):
         dyn.close()
 
 
+def test_traced_corrections_replay_the_path_and_survive_a_save(dyn, tmp_path):
+    """The trial's corrections are the ones that produced its path: serial mj_step from each traced
+    state under base_t + dq_t, ramped from base_t-1 + dq_t-1, ends in the next traced state; a saved
+    and loaded trial keeps them."""
+    import mujoco
+
+    from mocon.pipeline.tracking import load_trial, save_trial
+    from mocon.sim.rollout import substep_targets
+
+    ref = load_deepmimic("walk", fps=30, body=load_body_model("free")).slice(0, 8)
+    st = TrackSettings.from_config(num_samples=20, num_saved=2)
+    tr = Tracker(dyn, make_sampler("uniform"), st)
+    tr.setup(ref, None)
+    res = tr.run_trial(0)
+    assert res.corrections.shape == (res.frames_done, 51) and np.abs(res.corrections[1:]).max() > 0.01
+    sim = dyn.sim
+    m = sim.model
+    for t in range(1, res.frames_done):
+        start = (tr.base_targets[t - 1] + res.corrections[t - 1])[None] if st.ramp_targets else None
+        ctrl = substep_targets((tr.base_targets[t] + res.corrections[t])[None, None], start, sim.substeps)
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, sim.full_state(res.states[t - 1]), mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        for step_ctrl in ctrl[0, 0]:
+            d.ctrl[:] = step_ctrl
+            mujoco.mj_step(m, d)
+        np.testing.assert_allclose(sim.map.from_mujoco(d.qpos, d.qvel), res.states[t], atol=1e-9)
+    save_trial(res, tmp_path / "trial.npz")
+    np.testing.assert_array_equal(load_trial(tmp_path / "trial.npz").corrections, res.corrections)
+
+
 def test_lead_targets_feed_the_reference_velocity_forward():
     """q_bar = R(q~) exp(lead w~): zero lead is the reference pose; a small lead adds ~lead * w~."""
     from mocon.control.tracker import lead_targets

@@ -292,6 +292,9 @@ class TrialResult:
     states: np.ndarray  # (F, 114) traced-back trajectory, frame 0 = the reference's first state
     diagnostics: dict[str, np.ndarray]  # per frame: each term, loss, best_loss, contacts, ...
     seed: int
+    # (F, 51) the correction dq of each traced frame (frame 0: zeros), so the path can be replayed:
+    # PD target base_t + dq_t (ramped from base_t-1 + dq_t-1); None for trials saved without them
+    corrections: np.ndarray | None = None
 
     @property
     def mean_loss(self) -> float:
@@ -582,8 +585,9 @@ class Tracker:
             diag[f"L_{name}"] = terms[:, i]
         contacts = np.stack([beams[t].contacts[path[t]] for t in range(f)])
         diag["contact_left"], diag["contact_right"] = contacts[:, 0], contacts[:, 1]
-        diag["correction_norm"] = np.array([np.linalg.norm(beams[t].corrections[path[t]]) for t in range(f)])
-        return TrialResult(success, f, st.restarts, states, diag, st.seed)
+        corrections = np.stack([beams[t].corrections[path[t]] for t in range(f)])
+        diag["correction_norm"] = np.linalg.norm(corrections, axis=1)
+        return TrialResult(success, f, st.restarts, states, diag, st.seed, corrections)
 
     def track(
         self,

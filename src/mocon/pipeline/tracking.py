@@ -31,6 +31,8 @@ def save_trial(result: TrialResult, path: Path) -> None:
         restarts=np.array(result.restarts),
         seed=np.array(result.seed),
     )
+    if result.corrections is not None:
+        arrays["corrections"] = result.corrections
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
 
@@ -40,7 +42,8 @@ def load_trial(path: Path) -> TrialResult:
         d = {k: z[k] for k in z.files}
     diag = {k.removeprefix("diag_"): v for k, v in d.items() if k.startswith("diag_")}
     return TrialResult(
-        bool(d["success"]), int(d["frames_done"]), int(d["restarts"]), d["states"], diag, int(d["seed"])
+        bool(d["success"]), int(d["frames_done"]), int(d["restarts"]), d["states"], diag, int(d["seed"]),
+        d.get("corrections"),
     )
 
 
