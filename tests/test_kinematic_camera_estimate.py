@@ -97,7 +97,7 @@ def test_posterior_std_bounds_must_be_positive():
 
 
 def test_estimated_camera_file_round_trips_and_too_few_frames_fall_back(walk, body, tmp_path, capsys):
-    obs = _view(walk, body, *CASES[1])
+    obs = _view(walk, body, *CASES[1][:5])
     track = obs.track()
     cam = camera_from_detections(track, body, tmp_path)
     out = capsys.readouterr().out
@@ -121,7 +121,7 @@ def test_estimated_camera_file_round_trips_and_too_few_frames_fall_back(walk, bo
 
 
 def test_cli_fit_without_camera_writes_the_estimate(walk, body, tmp_path, capsys):
-    obs = _view(walk, body, *CASES[1])
+    obs = _view(walk, body, *CASES[1][:5])
     kp = tmp_path / "kp.npz"
     np.savez(kp, keypoints=obs.keypoints[:20], fps=30.0)
     out = tmp_path / "out" / "ref.npz"
