@@ -11,7 +11,7 @@ from mocon.errors import MoconError
 from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic import synthetic
-from mocon.kinematic.fit import FitConfig, fit, foot_points
+from mocon.kinematic.fit import FitConfig, fit, foot_points, sole_corners
 from mocon.kinematic.scene import Stairs, plane_mesh, terrain_height, terrain_mesh
 from mocon.motion import Motion
 from test_kinematic_helpers import body_model, clip
@@ -107,8 +107,10 @@ def test_no_foot_ends_below_the_floor_on_a_jump(body):
     """The crouch and take-off of DeepMimic's jump seen by a virtual camera (2 px noise): without the
     penetration term the fit sinks the feet into the floor (the depth of a monocular view trades against
     height; 1.7 cm with the shipped motion model and the jump's feet retargeted level, 3.3 cm before,
-    ~20 cm with the previous weights); with it no sole point ends more than 1 cm under the surface (3.4
-    mm; 8.8 before)."""
+    ~20 cm with the previous weights); with it no sole point ends more than 1 cm under the surface (9.2
+    mm of 16.6; 3.4 mm when the term held the sole points only). The foot boxes' bottom corners, in the
+    term since, go 7.4 cm under without it (the motion model pitches a planted foot ~18 deg heel-down)
+    and 3.2 cm with it."""
     jump = load_deepmimic("jump", fps=30.0, body=body).slice(0, 30)
     obs = synthetic.observe(synthetic.place_on_ground(jump, body), body, noise_px=2.0, dropout=0.05)
     deepest = {}
@@ -118,11 +120,14 @@ def test_no_foot_ends_below_the_floor_on_a_jump(body):
             stage.penetration *= on
         r = fit(obs, obs.camera, body, scene=plane_mesh(0.0), config=cfg, progress=False)
         out = synthetic.pose(r.motion, body)
-        sole = foot_points(body, out, torch.as_tensor(r.motion.shape), cfg).numpy()
-        deepest[on] = -float(sole[..., 2].min())
+        shape = torch.as_tensor(r.motion.shape)
+        sole = foot_points(body, out, shape, cfg).numpy()
+        box = sole_corners(body, out, shape).numpy()
+        deepest[on] = (-float(sole[..., 2].min()), -float(box[..., 2].min()))
         assert on or "penetration" not in r.history[-1]
-    assert deepest[False] > 0.01, deepest
-    assert deepest[True] < 0.01 and deepest[True] < 0.5 * deepest[False], deepest
+    (sole_off, box_off), (sole_on, box_on) = deepest[False], deepest[True]
+    assert sole_off > 0.01 and sole_on < 0.01 and sole_on < 0.7 * sole_off, deepest
+    assert box_on < 0.5 * box_off, deepest
 
 
 def test_bad_keypoints_raise(body, walk_obs):

@@ -18,9 +18,12 @@ rotation's second difference taken on its matrix (no wrap-around), ``a = trans_s
 ``rho_GM`` Geman-McClure on the signed distance of the sole points ``x_tf`` (:func:`foot_points`;
 per foot the lower of heel and toe, and with ``lowest_foot_only`` per frame only the lower foot, so a
 swing foot is free). The penetration term (ours, not the paper's) is a one-sided squared hinge on the
-scene SDF at the points ``y_tp`` of :func:`penetration_points` (the 24 joints and the 4 sole points of
-every frame): zero above the surface and, unlike the robust contact term, growing with the depth, so
-that the deepest violations are pushed out hardest; it is on in every stage with a ``penetration``
+scene SDF at the points ``y_tp`` of :func:`penetration_points` (the 24 joints, the 4 sole points and
+the 8 bottom corners of the foot boxes of every frame: with the sole points alone the demo's fitted
+stance foot stood on its centre pitched ~18 deg heel-down, its heel 3.5 cm under the floor, and the
+tracker lifted the whole reference 37 mm on average to stand the character's feet on the ground): zero
+above the surface and, unlike the robust contact term, growing with the depth, so that the deepest
+violations are pushed out hardest; it is on in every stage with a ``penetration``
 weight, since each stage moves the body (the depth of a monocular view trades against its height).
 The skating term (ours, a contact-velocity term as in HuMoR or PhysCap, without a contact detector) holds
 a sole point that is on the scene still: ``c_tf = max(0, 1 - max(h_tf, h_t+1,f) / contact_height)``
@@ -68,7 +71,7 @@ from tqdm.auto import tqdm
 
 from mocon import config as mconfig
 from mocon.body.model import BodyModel, BodyOutput
-from mocon.body.skeleton import NUM_JOINTS, NUM_KEYPOINTS
+from mocon.body.skeleton import ANKLES, NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
 from mocon.kinematic.motion_prior import MotionVAE, load_prior
@@ -229,9 +232,30 @@ def foot_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitC
     return out.joints[:, idx] + (rot @ off.unsqueeze(-1)).squeeze(-1)
 
 
+def sole_corners(body: BodyModel, out: BodyOutput, shape: torch.Tensor) -> torch.Tensor:
+    """(T, 8, 3) the 4 bottom corners of each foot's box, left foot first: the ankles' link boxes (on
+    FreeBody the foot from heel to toe tips), ``center + (+-half_x, -half_y, +-half_z)`` in the ankle's
+    frame; (T, 0, 3) for a body model without link boxes."""
+    t = out.joints.shape[0]
+    try:
+        boxes = body.link_boxes(shape.detach())
+    except NotImplementedError:
+        return out.joints.new_zeros((t, 0, 3))
+    dtype = out.joints.dtype
+    center = torch.as_tensor(boxes.center, dtype=dtype)[list(ANKLES)]  # (2, 3)
+    half = torch.as_tensor(boxes.half_extents, dtype=dtype)[list(ANKLES)]
+    signs = torch.tensor([[sx, -1.0, sz] for sx in (-1.0, 1.0) for sz in (-1.0, 1.0)], dtype=dtype)
+    off = center[:, None] + signs[None] * half[:, None]  # (2, 4, 3)
+    rot = out.rotations[:, list(ANKLES)]  # (T, 2, 3, 3)
+    pts = out.joints[:, list(ANKLES), None] + torch.einsum("tfij,fkj->tfki", rot, off)
+    return pts.reshape(t, 8, 3)
+
+
 def penetration_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitConfig) -> torch.Tensor:
-    """(T, 28, 3) points that must stay above the scene: the 24 joints, then the 4 sole points."""
-    return torch.cat([out.joints, foot_points(body, out, shape, cfg)], dim=1)
+    """(T, 36, 3) points that must stay above the scene: the 24 joints, the 4 sole points
+    (:func:`foot_points`), then the 8 bottom corners of the foot boxes (:func:`sole_corners`; none
+    without link boxes)."""
+    return torch.cat([out.joints, foot_points(body, out, shape, cfg), sole_corners(body, out, shape)], dim=1)
 
 
 def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
@@ -480,9 +504,10 @@ class _Problem:
         if self.prior is not None and stage.residual > 0:
             terms["residual"] = (self.residual**2).sum()
         if self.sdf is not None and (stage.penetration > 0 or stage.interaction > 0 or stage.skate > 0):
-            points = penetration_points(self.body, out, self.shape, cfg)  # (T, 28, 3): joints, then soles
-            dist = self.sdf.sample(points)  # (T, 28)
-            sole, d = points[:, -4:], dist[:, -4:]  # the 4 sole points (foot_points) and their SDF
+            points = penetration_points(self.body, out, self.shape, cfg)  # joints, soles, box corners
+            dist = self.sdf.sample(points)  # (T, 36)
+            soles = slice(NUM_JOINTS, NUM_JOINTS + 4)
+            sole, d = points[:, soles], dist[:, soles]  # the 4 sole points (foot_points) and their SDF
             if stage.penetration > 0:
                 terms["penetration"] = (torch.relu(-dist) ** 2).sum()
             if stage.interaction > 0:
