@@ -6,9 +6,15 @@
 # when prior.motion_prior is set, else ||theta_t||^2 of the body-joint axis-angles: see prior.
 # residual (stage 4 only; latent prior only): weight of ||delta||^2 of a per-frame rotation residual of
 # the leg joints (prior.residual_joints) composed onto the decoded pose; see prior.residual_joints.
-# penetration (ours, not in the paper): weight of sum_t sum_p max(0, -SDF(y_tp))^2 over the 24 joints and
-# 4 sole points (metres^2), a one-sided squared hinge, so the deepest points are pushed out hardest.
-# Measured (experiments/fit_synthetic.py --frames 54 --noise 3 --sdf-resolution 64, walk/run/jump; mean
+# penetration (ours, not in the paper): weight of sum_t sum_p max(0, -SDF(y_tp))^2 over the 24 joints,
+# 4 sole points and the 8 bottom corners of the foot boxes (metres^2; mocon.kinematic.fit.sole_corners),
+# a one-sided squared hinge, so the deepest points are pushed out hardest. The corners since: make demo's
+# fitted stance heel stood 3.5 cm under the floor (the motion model pitches planted feet ~18 deg
+# heel-down); fit 49.8 / 40.1 / 8.5 / 18.0 -> 50.8 / 41.6 / 9.1 / 16.9 (MPJPE / PA-MPJPE / e_S / e_fz),
+# its physical motion over 8 seeds 54.0 / 42.7 / 9.2 / 29.1 -> 52.5 / 42.8 / 9.1 / 24.0, bench/fit_real.py
+# 72.0 / 108.0 / 22.1 / 29.9 / 20.3 -> 71.7 / 102.8 / 22.8 / 37.7 / 10.6 (PA / MPJPE / e_S / e_fz / pen);
+# stage 4 at 1e6: demo fit 53.8 / 44.4 / 9.3 / 22.6. Before the corners
+# (experiments/fit_synthetic.py --frames 54 --noise 3 --sdf-resolution 64, walk/run/jump; mean
 # MPJPE / e_fz / deepest sole point below the ground, mm; motion prior, pose-space prior):
 #   off (0 0 0 0)            75.0 / 45.4 / 57.1 (jump 162.8)    87.8 / 66.0 / 40.2 (jump 115.1)
 #   1e4 1e4 1e4 1e4          72.6 / 40.5 / 10.0 (jump 16.7)     82.0 / 39.6 /  2.6
