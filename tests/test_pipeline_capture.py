@@ -44,9 +44,12 @@ def test_capture_keypoint_file_writes_every_output_and_resumes(tmp_path, truth):
     assert phys.num_frames == res.physical.num_frames >= 2 and phys.fps == 30.0
     summary = json.loads((out / "metrics.json").read_text())
     rows = summary["rows"]
-    assert set(rows) == {"kinematic reference", "physical (ours)", "ground truth"}
+    fitted, grounded = "kinematic reference, as fitted", "kinematic reference"
+    assert set(rows) == {fitted, grounded, "physical (ours)", "ground truth"}
     assert rows["ground truth"]["mpjpe"] == pytest.approx(0.0, abs=1e-6)
-    assert 0 < rows["kinematic reference"]["mpjpe"] < 400
+    assert 0 < rows[grounded]["mpjpe"] < 400 and 0 < rows[fitted]["mpjpe"] < 400
+    # root-relative MPJPE does not see the grounding's vertical lift; the foot heights do
+    assert rows[fitted]["mpjpe"] == pytest.approx(rows[grounded]["mpjpe"], abs=1e-6)
     html = (out / "report.html").read_text()
     assert "video.mp4" in html and "<table" in html
     # a rerun resumes: the finished reference and trial are reused, not recomputed

@@ -239,6 +239,9 @@ def capture(
         return metrics_row(joints[:n], fps, gt_joints[:n])
 
     rows = {
+        # the fit as written (reference.npz, at the sampling rate) and as the tracker stands it on the
+        # character's feet (lifted by the stance grounding): the latter is what the physics tracks
+        "kinematic reference, as fitted": row(joints_of(tracker.ref_input, body), reference30.fps),
         "kinematic reference": row(joints_of(reference30, body), reference30.fps),
         "physical (ours)": row(joints_of(physical, body), physical.fps),
     }
