@@ -211,6 +211,49 @@ def _standing_pose(num_frames: int, arm_down: float) -> np.ndarray:
     return poses
 
 
+LinkBoxes = tuple[torch.Tensor, torch.Tensor]  # (24, 3) centres, (24, 3) half extents
+
+
+def _link_boxes(body: BodyModel, shape: torch.Tensor, dtype: torch.dtype) -> LinkBoxes | None:
+    """(24, 3) centres and half extents of the body model's link boxes, each in its joint's frame; None
+    for a body model without link boxes."""
+    try:
+        boxes = body.link_boxes(shape.detach())
+    except NotImplementedError:
+        return None
+    return torch.as_tensor(boxes.center, dtype=dtype), torch.as_tensor(boxes.half_extents, dtype=dtype)
+
+
+def _in_joint_frames(out: BodyOutput, joints: tuple[int, ...], off: torch.Tensor) -> torch.Tensor:
+    """(T, J, K, 3) the points at offsets ``off`` (J, K, 3) in the frames of ``joints``."""
+    idx = list(joints)
+    return out.joints[:, idx, None] + torch.einsum("tjab,jkb->tjka", out.rotations[:, idx], off)
+
+
+def _sole_points(out: BodyOutput, boxes: LinkBoxes | None, cfg: FitConfig) -> torch.Tensor:
+    """:func:`foot_points` from the link boxes ``boxes`` (:func:`_link_boxes`)."""
+    dtype = out.joints.dtype
+    if boxes is None:
+        a = torch.as_tensor(cfg.ankle_sole_offset, dtype=dtype)
+        f = torch.as_tensor(cfg.foot_sole_offset, dtype=dtype)
+        off = torch.stack([a, a, f, f])
+    else:
+        center, half = boxes
+        off = center[list(SOLE_JOINTS)].clone()
+        off[:, 1] -= half[list(SOLE_JOINTS), 1]
+    return _in_joint_frames(out, SOLE_JOINTS, off[:, None])[:, :, 0]
+
+
+def _box_corners(out: BodyOutput, boxes: LinkBoxes | None) -> torch.Tensor:
+    """:func:`sole_corners` from the link boxes ``boxes`` (:func:`_link_boxes`)."""
+    t = out.joints.shape[0]
+    if boxes is None:
+        return out.joints.new_zeros((t, 0, 3))
+    center, half = (b[list(ANKLES)] for b in boxes)  # (2, 3)
+    signs = torch.tensor([[sx, -1.0, sz] for sx in (-1.0, 1.0) for sz in (-1.0, 1.0)], dtype=center.dtype)
+    return _in_joint_frames(out, ANKLES, center[:, None] + signs[None] * half[:, None]).reshape(t, 8, 3)
+
+
 def foot_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitConfig) -> torch.Tensor:
     """(T, 4, 3) sole points: left/right ankle (heel side), left/right foot (toe side).
 
@@ -218,44 +261,22 @@ def foot_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitC
     box when the body model gives link boxes (``center - (0, half_y, 0)``), else the configured
     ``ankle_sole_offset`` / ``foot_sole_offset`` (canonical axes: +Y up, +Z forward).
     """
-    dtype = out.joints.dtype
-    try:
-        boxes = body.link_boxes(shape.detach())
-        off = torch.as_tensor(boxes.center, dtype=dtype)[list(SOLE_JOINTS)].clone()
-        off[:, 1] -= torch.as_tensor(boxes.half_extents, dtype=dtype)[list(SOLE_JOINTS), 1]
-    except NotImplementedError:
-        a = torch.as_tensor(cfg.ankle_sole_offset, dtype=dtype)
-        f = torch.as_tensor(cfg.foot_sole_offset, dtype=dtype)
-        off = torch.stack([a, a, f, f])
-    idx = list(SOLE_JOINTS)
-    rot = out.rotations[:, idx]  # (T, 4, 3, 3)
-    return out.joints[:, idx] + (rot @ off.unsqueeze(-1)).squeeze(-1)
+    return _sole_points(out, _link_boxes(body, shape, out.joints.dtype), cfg)
 
 
 def sole_corners(body: BodyModel, out: BodyOutput, shape: torch.Tensor) -> torch.Tensor:
     """(T, 8, 3) the 4 bottom corners of each foot's box, left foot first: the ankles' link boxes (on
     FreeBody the foot from heel to toe tips), ``center + (+-half_x, -half_y, +-half_z)`` in the ankle's
     frame; (T, 0, 3) for a body model without link boxes."""
-    t = out.joints.shape[0]
-    try:
-        boxes = body.link_boxes(shape.detach())
-    except NotImplementedError:
-        return out.joints.new_zeros((t, 0, 3))
-    dtype = out.joints.dtype
-    center = torch.as_tensor(boxes.center, dtype=dtype)[list(ANKLES)]  # (2, 3)
-    half = torch.as_tensor(boxes.half_extents, dtype=dtype)[list(ANKLES)]
-    signs = torch.tensor([[sx, -1.0, sz] for sx in (-1.0, 1.0) for sz in (-1.0, 1.0)], dtype=dtype)
-    off = center[:, None] + signs[None] * half[:, None]  # (2, 4, 3)
-    rot = out.rotations[:, list(ANKLES)]  # (T, 2, 3, 3)
-    pts = out.joints[:, list(ANKLES), None] + torch.einsum("tfij,fkj->tfki", rot, off)
-    return pts.reshape(t, 8, 3)
+    return _box_corners(out, _link_boxes(body, shape, out.joints.dtype))
 
 
 def penetration_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cfg: FitConfig) -> torch.Tensor:
     """(T, 36, 3) points that must stay above the scene: the 24 joints, the 4 sole points
     (:func:`foot_points`), then the 8 bottom corners of the foot boxes (:func:`sole_corners`; none
-    without link boxes)."""
-    return torch.cat([out.joints, foot_points(body, out, shape, cfg), sole_corners(body, out, shape)], dim=1)
+    without link boxes). The link boxes are looked up once for both."""
+    boxes = _link_boxes(body, shape, out.joints.dtype)
+    return torch.cat([out.joints, _sole_points(out, boxes, cfg), _box_corners(out, boxes)], dim=1)
 
 
 def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
