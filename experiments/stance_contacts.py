@@ -4,13 +4,13 @@
     MOCON_CONFIG=overlay.yaml python experiments/stance_contacts.py ...   # a contact or PD variant
 
 Tracks the clip once with the default sampler, then replays the traced path (its start states and its
-corrections, ``TrialResult.corrections``: PD target ``base_t + dq_t`` ramped from ``base_t-1 + dq_t-1``
-as the tracker simulates it) by serial ``mj_step`` on a fresh ``MjData`` per frame, and prints for each
-frame in which the reference plants the foot (``Tracker.planted``): the foot's contact points per 240 Hz
-step, the normal force in body weights, the largest tangential / normal ratio, the force-weighted slip
-speed of the contact points (m/s), the chatter (mean ``|w_k - w_k-1|`` of the foot's angular velocity
-per step, rad/s), the foot box's world pitch and roll (deg) against the reference's, and the replay's
-drift from the tracked end state. The last line sums it up over the planted frames as ``name=value``.
+corrections, ``TrialResult.corrections``, through ``Tracker.pd_targets`` as the tracker simulates them)
+by serial ``mj_step`` on a fresh ``MjData`` per frame, and prints for each frame in which the reference
+plants the foot (``Tracker.planted``): the foot's contact points per 240 Hz step, the normal force in
+body weights, the largest tangential / normal ratio, the force-weighted slip speed of the contact points
+(m/s), the chatter (mean ``|w_k - w_k-1|`` of the foot's angular velocity per step, rad/s), the foot
+box's world pitch and roll (deg) against the reference's, and the replay's drift from the tracked end
+state. The last line sums it up over the planted frames as ``name=value``.
 """
 
 from __future__ import annotations
@@ -80,8 +80,8 @@ def main() -> None:
     a = ap.parse_args()
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
     try:
-        st = TrackSettings.from_config(num_samples=a.n, num_saved=a.k)
-        tr = Tracker(dyn, make_sampler(default_sampler()), st)
+        settings = TrackSettings.from_config(num_samples=a.n, num_saved=a.k)
+        tr = Tracker(dyn, make_sampler(default_sampler()), settings)
         tr.setup(load_deepmimic(a.clip, fps=30, body=dyn.body), None)
         res = tr.run_trial(a.seed)
     finally:
@@ -101,9 +101,9 @@ def main() -> None:
     for t in range(1, res.frames_done):
         if not tr.planted[t, side]:
             continue
-        corr, prev = res.corrections[t], res.corrections[t - 1]
-        start = (tr.base_targets[t - 1] + prev)[None] if st.ramp_targets else None
-        ctrl = substep_targets((tr.base_targets[t] + corr)[None, None], start, sim.substeps)[0, 0]
+        target, start = tr.pd_targets(res.states[t - 1][None], res.corrections[t][None, None], t,
+                                      res.corrections[t - 1][None])  # fmt: skip
+        ctrl = substep_targets(target, start, sim.substeps)[0, 0]
         rows, omega, end, d = replay_frame(sim, res.states[t - 1], ctrl, foot, geom, weight)
         drift = float(np.abs(sim.map.from_mujoco(end[1 : 1 + m.nq], end[1 + m.nq : 1 + m.nq + m.nv])
                              - res.states[t]).max())  # fmt: skip

@@ -122,8 +122,9 @@ def test_traced_corrections_replay_the_path_and_survive_a_save(dyn, tmp_path):
     sim = dyn.sim
     m = sim.model
     for t in range(1, res.frames_done):
-        start = (tr.base_targets[t - 1] + res.corrections[t - 1])[None] if st.ramp_targets else None
-        ctrl = substep_targets((tr.base_targets[t] + res.corrections[t])[None, None], start, sim.substeps)
+        target, start = tr.pd_targets(res.states[t - 1][None], res.corrections[t][None, None], t,
+                                      res.corrections[t - 1][None])  # fmt: skip
+        ctrl = substep_targets(target, start, sim.substeps)
         d = mujoco.MjData(m)
         mujoco.mj_setState(m, d, sim.full_state(res.states[t - 1]), mujoco.mjtState.mjSTATE_FULLPHYSICS)
         for step_ctrl in ctrl[0, 0]:

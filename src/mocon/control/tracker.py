@@ -402,17 +402,24 @@ class Tracker:
         loss = np.where(bad | failed, np.inf, loss)
         return loss, np.stack([terms[k] for k in TERMS], axis=1), failed & ~bad
 
-    def _simulate(self, states: np.ndarray, corr: np.ndarray, t: int, previous: np.ndarray) -> Rollout:
-        """Candidates (K, m, 51) ``corr`` from start states (K, 114) reached with corrections
-        ``previous`` (K, 51) at frame ``t - 1``: the PD target ``q_bar_t = base_t + dq`` is held over
-        the frame or, with ``ramp_targets``, ramped to it from ``base_{t-1} + dq_{t-1}``."""
+    def pd_targets(
+        self, states: np.ndarray, corr: np.ndarray, t: int, previous: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The PD targets of candidates (K, m, 51) ``corr`` at frame ``t`` from start states (K, 114)
+        reached with corrections ``previous`` (K, 51): (targets (K, m, 51) ``q_bar_t = base_t + dq``,
+        with ``flat_stance_feet``'s ankles, and the (K, 51) targets ``base_{t-1} + dq_{t-1}`` they are
+        ramped from with ``ramp_targets``, else None: held over the frame)."""
         start = self.base_targets[t - 1][None] + previous if self.settings.ramp_targets else None
         target = self.base_targets[t][None, None] + corr
         mode = self.settings.flat_stance_feet
         if mode != "none" and self.planted[t].any():
             ref, planted = self.ref_states[t], self.planted[t]
             target = flat_ankle_targets(target, corr, states, ref, planted, mode == "keep")
-        return self.dyn.rollout(states, target, start)
+        return target, start
+
+    def _simulate(self, states: np.ndarray, corr: np.ndarray, t: int, previous: np.ndarray) -> Rollout:
+        """Candidates (K, m, 51) ``corr`` simulated over frame ``t`` (:meth:`pd_targets`)."""
+        return self.dyn.rollout(states, *self.pd_targets(states, corr, t, previous))
 
     def step(self, beam: Beam, t: int, rng: np.random.Generator, first: bool = False) -> Beam | None:
         """Search frame ``t`` from the saved ``beam``; the next beam, or None when every candidate failed."""
