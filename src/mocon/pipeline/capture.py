@@ -238,11 +238,12 @@ def capture(
         n = min(len(joints), len(gt_joints))
         return metrics_row(joints[:n], fps, gt_joints[:n])
 
+    # the fit as written (reference.npz, at the sampling rate) and as the tracker stands it on the
+    # character's feet (lifted by the stance grounding, a translation: the same joints moved up)
+    fitted = joints_of(tracker.ref_input, body)
     rows = {
-        # the fit as written (reference.npz, at the sampling rate) and as the tracker stands it on the
-        # character's feet (lifted by the stance grounding): the latter is what the physics tracks
-        "kinematic reference, as fitted": row(joints_of(tracker.ref_input, body), reference30.fps),
-        "kinematic reference": row(joints_of(reference30, body), reference30.fps),
+        "kinematic reference, as fitted": row(fitted, reference30.fps),
+        "kinematic reference": row(fitted + lift[:, None], reference30.fps),
         "physical (ours)": row(joints_of(physical, body), physical.fps),
     }
     if gt_joints is not None:
