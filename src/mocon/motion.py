@@ -22,6 +22,12 @@ from mocon.fileio import atomic_path, read_npz
 GENDERS = ("neutral", "male", "female")
 
 
+def _check_sigma(sigma: float) -> None:
+    """A smoothing width must be a finite number of seconds >= 0."""
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise MoconError(f"smoothing sigma must be a number of seconds >= 0, got {sigma}")
+
+
 @dataclass
 class Motion:
     poses: np.ndarray  # (T, 24, 3) axis-angle
@@ -108,8 +114,7 @@ class Motion:
         continuous, filtered per component, renormalised), which for the small angles within a window is
         the rotation mean. The ends are padded with the end frames. ``sigma = 0`` returns ``self``.
         """
-        if not (np.isfinite(sigma) and sigma >= 0):
-            raise MoconError(f"smoothing sigma must be a number of seconds >= 0, got {sigma}")
+        _check_sigma(sigma)
         if sigma == 0 or self.num_frames < 3:
             return self
         from scipy.ndimage import gaussian_filter1d
@@ -131,8 +136,7 @@ class Motion:
         least-squares line through ``x . d`` over time (added back after), so that a steady motion along
         ``d`` (a walk towards the camera) keeps its path and speed up to the ends, where padding by the
         end frames would bend it. ``sigma = 0`` returns ``self``."""
-        if not (np.isfinite(sigma) and sigma >= 0):
-            raise MoconError(f"smoothing sigma must be a number of seconds >= 0, got {sigma}")
+        _check_sigma(sigma)
         d = np.asarray(direction, dtype=np.float64)
         if d.shape != (3,) or not np.isclose(np.linalg.norm(d), 1.0):
             raise MoconError(f"smoothing direction must be a unit 3-vector, got {direction}")

@@ -189,14 +189,10 @@ class TrackSettings:
             raise MoconError(f"K (saved states) must be >= 1, got {self.num_saved}")
         if self.num_samples < self.num_saved:
             raise MoconError(f"N (samples per frame) must be >= K={self.num_saved}, got {self.num_samples}")
-        if not (np.isfinite(self.target_lead) and self.target_lead >= 0):
-            raise MoconError(f"target_lead must be a number >= 0 (seconds), got {self.target_lead}")
-        if not (np.isfinite(self.smooth_depth) and self.smooth_depth >= 0):
-            raise MoconError(f"smooth_fitted_depth must be a number >= 0 (seconds), got {self.smooth_depth}")
-        if not (np.isfinite(self.initial_com_window) and self.initial_com_window >= 0):
-            raise MoconError(
-                f"initial_com_window must be a number >= 0 (seconds), got {self.initial_com_window}"
-            )
+        for name, value in (("target_lead", self.target_lead), ("smooth_fitted_depth", self.smooth_depth),
+                            ("initial_com_window", self.initial_com_window)):  # fmt: skip
+            if not (np.isfinite(value) and value >= 0):
+                raise MoconError(f"{name} must be a number >= 0 (seconds), got {value}")
         if self.lookahead_frames < 0:
             raise MoconError(f"lookahead.frames must be >= 0, got {self.lookahead_frames}")
         if self.lookahead_per_saved < 1:
