@@ -36,7 +36,7 @@ def main() -> None:
         if not row or "mpjpe" not in row:
             continue
         key = mid.replace("-", "_")
-        for col in ("mpjpe", "pa_mpjpe", "e_fz", "success", "s_per_frame"):
+        for col in ("mpjpe", "pa_mpjpe", "e_s", "e_fz", "foot_skating", "success", "scored", "s_per_frame"):
             if row.get(col) is not None:
                 pairs.append(f"{key}_{col}={row[col]:.4g}")
     print(" ".join(pairs))

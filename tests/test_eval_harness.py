@@ -46,6 +46,9 @@ def test_cli_eval_embedded_ci_table_csv_and_resume(tmp_path: Path, capsys) -> No
             assert np.isfinite(v) and v >= 0, (r["method"], key)
         assert 0.0 < float(r["mpjpe"]) < 500.0
         assert int(r["cases"]) == 2
+        assert 0.0 <= float(r["foot_skating"]) <= 1.0 and 0.0 <= float(r["gt_skating"]) <= 1.0
+        assert 0.0 < float(r["scored"]) <= 1.0
+    assert float(rows[0]["scored"]) == 1.0  # the kinematic fit has every frame
     assert rows[0]["success"] == ""  # the kinematic reference is not tracked
     assert 0.0 <= float(rows[1]["success"]) <= 1.0 and 0.0 <= float(rows[2]["success"]) <= 1.0
 
@@ -94,6 +97,27 @@ def _write_amass_walk(path: Path, frames: int = 14) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     np.savez(path, poses=poses, trans=m.trans, betas=np.zeros(16), mocap_framerate=np.array(30.0),
              gender=np.array("neutral"), dmpls=np.zeros((frames, 8)))  # fmt: skip
+
+
+def test_rows_say_how_many_frames_they_are_scored_on_and_weigh_by_them() -> None:
+    """A track that falls halfway is scored over the frames before its fall: the row says so (Frames),
+    and its cases' errors (skating included) are weighted by the frames each was scored on."""
+    from mocon.eval.harness import aggregate, to_markdown
+
+    def result(case: str, frames: int, mpjpe: float, skating: float) -> dict:
+        return {"case": case, "group": "g", "method": "uniform", "frames": frames, "case_frames": 40,
+                "mpjpe": mpjpe, "pa_mpjpe": mpjpe, "e_s": 1.0, "sigma_s": 1.0, "e_fz": 1.0,
+                "foot_skating": skating, "gt_skating": 0.1, "success": float(frames == 40), "trials": 1,
+                "fit_seconds": 1.0, "track_seconds": 1.0}  # fmt: skip
+
+    row = aggregate([result("a", 40, 50.0, 0.9), result("b", 10, 100.0, 0.4)], [METHODS["uniform"]])["g"]
+    row = row[METHODS["uniform"].row]
+    assert row["scored"] == pytest.approx(50 / 80)
+    assert row["mpjpe"] == pytest.approx((40 * 50 + 10 * 100) / 50)
+    assert row["foot_skating"] == pytest.approx((40 * 0.9 + 10 * 0.4) / 50)
+    assert row["gt_skating"] == pytest.approx(0.1) and row["success"] == 0.5
+    table = to_markdown({"g": {METHODS["uniform"].row: row}}, "t")
+    assert "| 0.80 | 0.10 | 50% | 62% |" in table
 
 
 def test_real_dataset_layout_is_fitted_tracked_and_compared(tmp_path: Path) -> None:

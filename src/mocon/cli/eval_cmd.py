@@ -37,7 +37,8 @@ def eval_(
     workers: Workers = None,
     ray: Ray = None,
 ) -> None:  # fmt: skip
-    """Evaluate methods on a benchmark: MPJPE, PA-MPJPE, e_S, sigma_S, e_fz, success, s/frame."""
+    """Evaluate methods on a benchmark: MPJPE, PA-MPJPE, e_S, sigma_S, e_fz, foot skating (and the
+    ground truth's), success, the share of frames scored, s/frame."""
     from mocon.eval.harness import EvalOptions, eval_dataset
 
     opts = EvalOptions(size=size, prior=prior, kl_prior=kl_prior, trials=trials, seed=seed, threads=threads,

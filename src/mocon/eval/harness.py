@@ -19,10 +19,13 @@ Methods (:data:`METHODS`; id -> row of the table):
 ``full``           Neural MoCon                prior on the fitted reference
 =================  ==========================  =====================================================
 
-Columns: MPJPE, PA-MPJPE, e_S, sigma_S, e_fz (mm, :mod:`mocon.eval.metrics`), success rate (share of
-tracking trials that reached the last frame without a fall) and seconds per frame of what the method
-cost (its fit plus its tracking; a fit shared by several methods is computed once and its cost counted
-in each). Rows are frame-weighted means over the cases.
+Columns: MPJPE, PA-MPJPE, e_S, sigma_S, e_fz (mm, :mod:`mocon.eval.metrics`), foot skating (share of
+the motion's foot-contact frame pairs in which a foot slides, :func:`mocon.eval.metrics.foot_skating`)
+beside the ground truth's own over the same frames, success rate (share of tracking trials that reached
+the last frame without a fall), frames (the share of the cases' frames the row is scored on: a track
+that falls ends there, so its errors are over the frames before the fall only) and seconds per frame of
+what the method cost (its fit plus its tracking; a fit shared by several methods is computed once and its
+cost counted in each). Rows are frame-weighted means over the cases.
 
 Output folder (resumable): ``<case>/fit.npz`` / ``fit_nointer.npz`` (+ ``.json`` with its cost), the
 kinematic fits shared across methods; ``<case>/<method>.json``, each (case, method) result written
@@ -77,8 +80,10 @@ METHODS: dict[str, Method] = {m.id: m for m in (
 )}  # fmt: skip
 COLUMNS: tuple[tuple[str, str], ...] = (
     ("mpjpe", "MPJPE"), ("pa_mpjpe", "PA-MPJPE"), ("e_s", "e_S"), ("sigma_s", "sigma_S"), ("e_fz", "e_fz"),
-    ("success", "Success"), ("s_per_frame", "s/frame"),
+    ("foot_skating", "Skating"), ("gt_skating", "Skating (GT)"), ("success", "Success"), ("scored", "Frames"),
+    ("s_per_frame", "s/frame"),
 )  # fmt: skip
+WEIGHTED = ("mpjpe", "pa_mpjpe", "e_s", "sigma_s", "e_fz", "foot_skating", "gt_skating")  # frame-weighted
 
 
 @dataclass(frozen=True)
@@ -244,9 +249,11 @@ def joints24(motion: Motion) -> np.ndarray:
 
 
 def accuracy(case: EvalCase, pred24: np.ndarray) -> dict[str, float | None]:
-    """MPJPE, PA-MPJPE, e_S, sigma_S, e_fz (mm) of (T', 24, 3) predicted joints on the mapped joints."""
+    """MPJPE, PA-MPJPE, e_S, sigma_S, e_fz (mm) of (T', 24, 3) predicted joints on the mapped joints,
+    the foot skating of the prediction (share of its foot-contact frame pairs with sliding feet, on its
+    own 24 joints) and of the ground truth over the same frames, when it maps both feet."""
     from mocon.body.skeleton import FEET
-    from mocon.eval.metrics import foot_height_error, mpjpe, pa_mpjpe, smoothness_error
+    from mocon.eval.metrics import foot_height_error, foot_skating, mpjpe, pa_mpjpe, smoothness_error
 
     seq = case.sequence
     n = min(len(pred24), seq.num_frames)
@@ -257,13 +264,17 @@ def accuracy(case: EvalCase, pred24: np.ndarray) -> dict[str, float | None]:
     out: dict[str, float | None] = {
         "mpjpe": mpjpe(pred, gt, root=0 if s[0] == 0 else None),
         "pa_mpjpe": pa_mpjpe(pred, gt),
-        "e_s": None, "sigma_s": None, "e_fz": None,
+        "e_s": None, "sigma_s": None, "e_fz": None, "foot_skating": None, "gt_skating": None,
     }  # fmt: skip
     if n >= 2:
         out["e_s"], out["sigma_s"] = smoothness_error(pred, gt)
+        out["foot_skating"] = foot_skating(np.asarray(pred24)[:n], seq.fps)
     feet = [i for i, j in enumerate(s) if j in FEET]
     if feet:
         out["e_fz"] = foot_height_error(pred, gt, feet)
+    column = {j: i for i, j in enumerate(s)}
+    if n >= 2 and all(f in column for f in FEET):
+        out["gt_skating"] = foot_skating(gt, seq.fps, feet=[column[f] for f in FEET])
     out["frames"] = n
     return out
 
@@ -332,7 +343,7 @@ def aggregate(results: list[dict[str, Any]], methods: list[Method]) -> dict[str,
                 continue
             w = np.array([r["frames"] for r in done], dtype=float)
             row: dict[str, Any] = {}
-            for key in ("mpjpe", "pa_mpjpe", "e_s", "sigma_s", "e_fz"):
+            for key in WEIGHTED:
                 vals = [(r[key], wi) for r, wi in zip(done, w, strict=True) if r.get(key) is not None]
                 row[key] = (
                     float(np.average([v for v, _ in vals], weights=[x for _, x in vals])) if vals else None
@@ -340,6 +351,7 @@ def aggregate(results: list[dict[str, Any]], methods: list[Method]) -> dict[str,
             tr = [(r["success"], r["trials"]) for r in done if r.get("success") is not None]
             row["success"] = float(sum(s * t for s, t in tr) / sum(t for _, t in tr)) if tr else None
             cost_frames = sum(r.get("case_frames", r["frames"]) for r in done)  # a fall still cost them
+            row["scored"] = float(w.sum() / cost_frames)  # the rows are means over these frames only
             row["s_per_frame"] = float(sum(r["fit_seconds"] + r["track_seconds"] for r in done) / cost_frames)
             row["cases"] = len(done)
             if len(done) < len(rs):
@@ -353,8 +365,10 @@ def aggregate(results: list[dict[str, Any]], methods: list[Method]) -> dict[str,
 def _fmt(key: str, v: Any) -> str:
     if v is None:
         return "–"
-    if key == "success":
+    if key in ("success", "scored"):
         return f"{100 * v:.0f}%"
+    if key in ("foot_skating", "gt_skating"):
+        return f"{v:.2f}"
     if key == "s_per_frame":
         return f"{v:.2f}"
     return f"{v:.1f}"
