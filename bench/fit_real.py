@@ -18,7 +18,8 @@ real captures: ``git show 80dc328:src/mocon/kinematic/data/motion_prior.pt > old
 
 Per variant and azimuth, and the mean over the azimuths (mm): MPJPE (root-relative), PA-MPJPE (per-frame
 similarity Procrustes), e_S (mm/frame, difference of joint speeds), e_fz (foot-joint height error),
-pen (the deepest sole point below the ground over all frames), skate (foot skating: % of the
+pen (the deepest point below the ground over all frames: joints, sole points and the foot boxes' bottom
+corners, :func:`mocon.kinematic.fit.penetration_points`), skate (foot skating: % of the
 foot-contact frame pairs sliding faster than eval.yaml's foot_slide_speed; the source's own in the
 header) and the fit's seconds; for a motion model also the PA-MPJPE of the source's own poses encoded
 and decoded (what it can represent). The last line holds the means as ``name=value`` pairs, the
@@ -40,7 +41,7 @@ import torch
 from mocon.body import load_body_model
 from mocon.eval import metrics
 from mocon.kinematic import synthetic
-from mocon.kinematic.fit import FitConfig, fit, foot_points, resolve_motion_prior
+from mocon.kinematic.fit import FitConfig, fit, penetration_points, resolve_motion_prior
 from mocon.kinematic.motion_prior import HELD_OUT_REAL
 from mocon.kinematic.scene import plane_mesh
 from mocon.motion import Motion
@@ -74,13 +75,13 @@ def fit_view(args, body, cfg: FitConfig, motion: Motion, azimuth: float, seed: i
     seconds = time.perf_counter() - t
     out = synthetic.pose(res.motion, body)
     pred, gt = out.joints.numpy(), obs.joints
-    sole = foot_points(body, out, torch.as_tensor(res.motion.shape), cfg).numpy()
+    points = penetration_points(body, out, torch.as_tensor(res.motion.shape), cfg).numpy()
     row = {
         "mpjpe": metrics.mpjpe(pred, gt),
         "pa_mpjpe": metrics.pa_mpjpe(pred, gt),
         "e_s": metrics.smoothness_error(pred, gt)[0],
         "e_fz": metrics.foot_height_error(pred, gt),
-        "pen": max(0.0, -1000.0 * float(sole[..., 2].min())),
+        "pen": max(0.0, -1000.0 * float(points[..., 2].min())),
         "skate": 100.0 * metrics.foot_skating(pred, motion.fps),
     }
     return row, seconds
