@@ -63,3 +63,41 @@ def test_writer_resumes_without_redoing_shards(tmp_path):
 def test_unknown_clip(tmp_path):
     with pytest.raises(MoconError, match="unknown DeepMimic clip"):
         write_dataset(["nope"], tmp_path, pairs=2, settings=small_settings(), progress=False)
+
+
+def test_tracked_states_are_the_tracked_path_with_the_trackers_reference(tmp_path):
+    """dataset.states: tracked draws the pairs from a tracked trajectory (#14: the states the tracker
+    visits): start states near the traced path's, the tracker's grounded reference and base targets,
+    frames only where the track got to; the tracks are cached and not redone; CMA-ES with spread
+    'widths' leaves the coordinates the tracker never samples at zero."""
+    from mocon.control.samplers import sampling_widths
+
+    ds = small_settings(generations=2)
+    ds["states"] = "tracked"
+    ds["tracking"] = {"num_samples": 16, "num_saved": 4, "seed": 0, "max_frames": 6, "threads": 1}
+    ds["cmaes"]["spread"] = "widths"
+    ds["noise"] = {k: 0.0 for k in ds["noise"]}
+    out = tmp_path / "data"
+    write_dataset(["walk"], out, pairs=6, seed=0, settings=ds, progress=False)
+    track = np.load(out / "tracks" / "walk.npz")
+    f = track["states"].shape[0]
+    assert 2 <= f <= 6
+    data = load_dataset(out)
+    assert (data["frame"] >= 1).all() and (data["frame"] < f).all()
+    np.testing.assert_allclose(data["state"], track["states"][data["frame"] - 1])  # noise 0
+    np.testing.assert_allclose(data["ref_state"], track["ref_states"][data["frame"]])
+    np.testing.assert_allclose(data["base"], track["base"][data["frame"]])
+    # the tracked path is the character's, not the clip's interpolation
+    assert np.abs(track["states"][1:] - track["ref_states"][1:]).max() > 1e-3
+    fixed = sampling_widths() == 0
+    assert fixed.any() and np.abs(data["mu"][:, fixed]).max() == 0.0
+    assert np.abs(data["mu"][:, ~fixed]).max() > 0.0
+    stamp = os.stat(out / "tracks" / "walk.npz").st_mtime_ns
+    for shard in out.glob("shard_*.npz"):
+        shard.unlink()
+    write_dataset(["walk"], out, pairs=6, seed=0, settings=ds, progress=False)
+    assert os.stat(out / "tracks" / "walk.npz").st_mtime_ns == stamp
+    bad = copy.deepcopy(ds)
+    bad["states"] = "sampled"
+    with pytest.raises(MoconError, match="dataset.states"):
+        write_dataset(["walk"], tmp_path / "bad", pairs=2, settings=bad, progress=False)

@@ -6,6 +6,16 @@
 # CMA-ES pseudo ground-truth distribution over the 51-D correction for each pair.
 dataset:
   fps: 30                  # clips resampled to the sampling rate
+  # Start states: "interpolated" (the clip's frame t-1 plus noise, the supplement's recipe and the
+  # shipped weights') or "tracked" (the tracker's traced path at t-1 plus noise, with the tracker's own
+  # reference and base target at t: the states a tracked trajectory visits; mocon.prior.dataset).
+  states: interpolated
+  tracking:                # "tracked": each clip tracked once with the default sampler
+    num_samples: 1000      # N
+    num_saved: 20          # K
+    seed: 0
+    max_frames: 0          # 0: the whole clip
+    threads: 2             # simulator threads of the tracking
   shard_size: 16           # pairs per npz shard (one worker job; one batched CMA-ES run)
   noise:                   # std of the Gaussian noise added to the interpolated state at t-1
     root_pos: 0.01         # m, horizontal (vertical: a fifth of it)
@@ -20,6 +30,7 @@ dataset:
     # Initial step as a fraction of each coordinate's bound width. control.yaml's 0.1 (0.4 rad on a
     # hip) makes the search diverge within a frame on DeepMimic pairs; 0.01 lowers L_sam ~3x.
     sigma0: 0.01
+    spread: bounds         # initial std sigma0 * (bound width | control.yaml's sampling widths: "widths")
     max_resampling: 10     # redraws of exploded candidates per generation (paper: 100)
   min_std: 0.01            # rad, floor of the pseudo ground-truth std (CMA's final steps are tiny)
 

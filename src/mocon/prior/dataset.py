@@ -19,6 +19,17 @@ at ``t``, where ``base_t = R(q~_t) exp(lead w~_t)`` is the tracker's base target
 in ``meta.json`` and in the trained weights, so a tracker with another lead can shift the corrections).
 Its final mean and per-coordinate std are the pseudo ground-truth distribution ``D(mu, sigma)`` of Eq. 5
 (std floored at ``dataset.min_std``; coordinates with a zero-width bound get mean 0 and that floor).
+CMA-ES starts with per-coordinate std ``sigma0`` times the bound width (``dataset.cmaes.spread:
+bounds``) or times the tracker's sampling widths (``widths``, ``control.yaml`` ``samplers.widths``;
+coordinates of width 0 are not searched).
+
+**States the tracker visits** (``dataset.states: tracked``; ``interpolated`` is the supplement's
+recipe above). Each clip is tracked once (``dataset.tracking``: the default sampler with N, K, the
+seed and at most ``max_frames`` frames, 0: all) as ``mocon track`` would, and a pair is (the traced
+path's state at ``t-1`` plus the same noise, the tracker's own reference state at ``t``: grounded per
+stance and with supported feet) with the tracker's base target ``base_t``; ``t`` runs over the frames
+the track reached (a track that falls gives its frames before the fall). The tracks are cached as
+``DIR/tracks/<clip>.npz`` (``states``, ``ref_states``, ``base``), so a rerun does not track again.
 
 Output: ``DIR/meta.json`` (clips, pairs, seed, settings) and ``DIR/shard_XXXXX.npz``, each holding
 ``shard_size`` pairs: ``state`` (P, 114) noisy start states, ``ref_state`` (P, 114), ``base`` (P, 51)
@@ -41,11 +52,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF
 from mocon.control.losses import Features, loss_sam, loss_terms, weights_from
-from mocon.control.samplers import CMAESSampler, ReferenceFrame, correction_bounds
+from mocon.control.samplers import CMAESSampler, ReferenceFrame, correction_bounds, sampling_widths
 from mocon.distribute import DONE, Job, Where, run_jobs
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
@@ -113,11 +125,15 @@ def cmaes_pseudo_gt(
     min_std = float((settings or {}).get("min_std", prior_config()["dataset"]["min_std"]))
     p = states.shape[0]
     ref_feat = dyn.features(ref_states)
+    spread = str(cfg.get("spread", "bounds"))
+    if spread not in ("bounds", "widths"):
+        raise MoconError(f"prior config: dataset.cmaes.spread must be 'bounds' or 'widths', got {spread!r}")
     sampler = CMAESSampler(
         popsize=int(cfg["popsize"]),
         generations=int(cfg["generations"]),
         sigma0=float(cfg["sigma0"]),
         warm_start=False,
+        stds=sampling_widths() if spread == "widths" else None,
     )
     frame = ReferenceFrame(index=index, pose=np.zeros(NUM_ACTUATED_DOF), state=np.zeros(114))
     zero_loss, _ = score_corrections(
@@ -178,11 +194,54 @@ def clip_lengths(clips: Sequence[str], fps: float) -> list[int]:
     return out
 
 
-def select_pairs(clips: Sequence[str], n: int, seed: int, fps: float) -> list[tuple[str, int]]:
-    """``n`` pairs (clip, t) with 1 <= t < T, drawn uniformly over all frames of the clips."""
-    pool = [
-        (c, t) for c, length in zip(clips, clip_lengths(clips, fps), strict=True) for t in range(1, length)
-    ]
+def tracked_path(dyn: Any, clip: str, fps: float, tracking: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The states the tracker visits on a DeepMimic clip (module text): ``states`` (F, 114) its traced
+    path, ``ref_states`` (F, 114) and ``base`` (F, 51) its reference states and base targets over the
+    F frames it reached."""
+    from mocon.control.samplers import default_sampler, make_sampler
+    from mocon.control.tracker import Tracker, TrackSettings
+    from mocon.formats.deepmimic import load_deepmimic
+
+    settings = TrackSettings.from_config(num_samples=int(tracking["num_samples"]),
+                                         num_saved=int(tracking["num_saved"]))  # fmt: skip
+    tracker = Tracker(dyn, make_sampler(default_sampler()), settings)
+    ref = load_deepmimic(clip, fps=fps, body=dyn.body)
+    if int(tracking.get("max_frames", 0)) > 0:
+        ref = ref.slice(0, min(ref.num_frames, int(tracking["max_frames"])))
+    tracker.setup(ref, None)
+    result = tracker.run_trial(int(tracking["seed"]))
+    f = result.frames_done
+    return {
+        "states": result.states[:f],
+        "ref_states": tracker.ref_states[:f],
+        "base": tracker.base_targets[:f],
+    }
+
+
+def write_tracks(dyn: Any, clips: Sequence[str], fps: float, tracking: dict[str, Any], directory: Path,
+                 progress: bool = True) -> list[int]:  # fmt: skip
+    """Track each clip once into ``directory/<clip>.npz`` (skipped where it exists); the frames each
+    track reached."""
+    directory.mkdir(parents=True, exist_ok=True)
+    lengths = []
+    for clip in tqdm(clips, desc="prior-data tracks", unit="clip", disable=not progress, leave=False):
+        path = directory / f"{clip}.npz"
+        if not path.is_file():
+            arrays = tracked_path(dyn, clip, fps, tracking)
+            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+                np.savez(fh, **arrays)
+        with np.load(path) as z:
+            lengths.append(int(z["states"].shape[0]))
+    return lengths
+
+
+def select_pairs(
+    clips: Sequence[str], n: int, seed: int, fps: float, lengths: Sequence[int] | None = None
+) -> list[tuple[str, int]]:
+    """``n`` pairs (clip, t) with 1 <= t < T, drawn uniformly over all frames of the clips (``lengths``:
+    each clip's T, default its length at ``fps``)."""
+    lengths = clip_lengths(clips, fps) if lengths is None else lengths
+    pool = [(c, t) for c, length in zip(clips, lengths, strict=True) for t in range(1, length)]
     if not pool:
         raise MoconError("the clips have no pair of consecutive frames")
     rng = np.random.default_rng([seed, 0])
@@ -211,6 +270,7 @@ class ShardJob:
     pairs: list[tuple[str, int]]
     seed: int
     settings: dict[str, Any]
+    tracks: str | None = None  # the tracks' folder (dataset.states: tracked)
 
 
 _WORKER: dict[str, Any] = {}
@@ -232,13 +292,21 @@ def run_shard(job: ShardJob, *, path: Path) -> dict[str, float]:
     from mocon.control.tracker import lead_targets
 
     for c, _ in job.pairs:
-        if c not in cache:
-            cache[c] = clip_states(dyn, c, fps, bool(ds["ground_reference"]))
+        key = (c, job.tracks)
+        if key in cache:
+            continue
+        if job.tracks is None:
+            states = clip_states(dyn, c, fps, bool(ds["ground_reference"]))
+            cache[key] = {"states": states, "ref_states": states,
+                          "base": lead_targets(states, float(ds["target_lead"]))}  # fmt: skip
+        else:
+            with np.load(Path(job.tracks) / f"{c}.npz") as z:
+                cache[key] = {k: z[k] for k in ("states", "ref_states", "base")}
     rng = np.random.default_rng([job.seed, 1, job.index])
-    ref = np.stack([cache[c][t] for c, t in job.pairs])
-    prev = np.stack([cache[c][t - 1] for c, t in job.pairs])
+    ref = np.stack([cache[c, job.tracks]["ref_states"][t] for c, t in job.pairs])
+    prev = np.stack([cache[c, job.tracks]["states"][t - 1] for c, t in job.pairs])
     states = add_noise(prev, ds["noise"], rng)
-    base = lead_targets(ref, float(ds["target_lead"]))
+    base = np.stack([cache[c, job.tracks]["base"][t] for c, t in job.pairs])
     cma_cfg = {**ds["cmaes"], "min_std": ds["min_std"]}
     gt = cmaes_pseudo_gt(dyn, states, ref, base, rng, cma_cfg, index=job.index)
     arrays = {
@@ -296,7 +364,18 @@ def write_dataset(
     else:
         with atomic_path(meta_path) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
-    chosen = select_pairs(names, pairs, seed, float(ds["fps"]))
+    mode = str(ds.get("states", "interpolated"))
+    if mode not in ("interpolated", "tracked"):
+        raise MoconError(f"prior config: dataset.states must be 'interpolated' or 'tracked', got {mode!r}")
+    tracks, lengths = None, None
+    if mode == "tracked":
+        tracks = out / "tracks"
+        dyn = make_dynamics(nthread=int(ds["tracking"].get("threads", 1)))
+        try:
+            lengths = write_tracks(dyn, names, float(ds["fps"]), ds["tracking"], tracks, progress)
+        finally:
+            dyn.close()
+    chosen = select_pairs(names, pairs, seed, float(ds["fps"]), lengths)
     size = int(ds["shard_size"])
     jobs = []
     skipped = 0
@@ -305,7 +384,9 @@ def write_dataset(
         if path.is_file() and _shard_ok(path):
             skipped += 1
             continue
-        shard = ShardJob(i, chosen[start : start + size], int(seed), ds)
+        shard = ShardJob(
+            i, chosen[start : start + size], int(seed), ds, None if tracks is None else str(tracks)
+        )
         jobs.append(Job(path.stem, run_shard, (shard,), {"path": path}, outputs=("path",)))
     outcomes = run_jobs(jobs, where or Where(), out, skipped=skipped, desc="prior-data shards",
                         progress=progress)  # fmt: skip
