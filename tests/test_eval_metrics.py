@@ -115,3 +115,22 @@ def test_success_rate_and_shape_errors():
         metrics.success_rate([])
     with pytest.raises(ValueError, match=r"\(T, J, 3\)"):
         metrics.mpjpe(np.zeros((2, 3, 3)), np.zeros((2, 4, 3)))
+
+
+def test_skating_on_stairs_is_judged_against_the_treads():
+    """A foot sliding on a stair tread is a foot on the ground sliding: against the flat floor z = 0 it
+    would never count as down (the embedded eval's stairs case had skating 0.00 in every row)."""
+    from mocon.eval.metrics import foot_skating
+    from mocon.sim.terrain import Stairs, ground_height
+
+    stairs = Stairs()
+    ground = ground_height(stairs)
+    x = np.array([-1.0, 0.5 + 0.15, 0.5 + 0.45, 0.5 + 0.75])  # the floor, steps 0, 1, 2
+    np.testing.assert_allclose(ground(x, np.zeros(4)), [0.0, *(stairs.step_top(i) for i in range(3))])
+    t = 10
+    joints = np.zeros((t, 24, 3))
+    joints[:, :, 2] = 1.0  # the body up in the air
+    for f in FEET:  # both feet 3 cm above step 2's tread, sliding 0.3 m/s across the stairs
+        joints[:, f] = np.stack([np.full(t, 0.5 + 0.75), 0.01 * np.arange(t), np.full(t, 0.48)], axis=1)
+    assert foot_skating(joints, 30.0, ground=ground) == 1.0
+    assert foot_skating(joints, 30.0) == 0.0

@@ -253,7 +253,15 @@ def accuracy(case: EvalCase, pred24: np.ndarray) -> dict[str, float | None]:
     the foot skating of the prediction (share of its foot-contact frame pairs with sliding feet, on its
     own 24 joints) and of the ground truth over the same frames, when it maps both feet."""
     from mocon.body.skeleton import FEET
-    from mocon.eval.metrics import foot_height_error, foot_skating, mpjpe, pa_mpjpe, smoothness_error
+    from mocon.eval.metrics import (
+        flat_ground,
+        foot_height_error,
+        foot_skating,
+        mpjpe,
+        pa_mpjpe,
+        smoothness_error,
+    )
+    from mocon.sim.terrain import ground_height
 
     seq = case.sequence
     n = min(len(pred24), seq.num_frames)
@@ -266,15 +274,17 @@ def accuracy(case: EvalCase, pred24: np.ndarray) -> dict[str, float | None]:
         "pa_mpjpe": pa_mpjpe(pred, gt),
         "e_s": None, "sigma_s": None, "e_fz": None, "foot_skating": None, "gt_skating": None,
     }  # fmt: skip
+    # a foot is on the ground relative to the case's terrain (the stairs' treads), not to z = 0
+    ground = flat_ground if case.terrain is None else ground_height(case.terrain)
     if n >= 2:
         out["e_s"], out["sigma_s"] = smoothness_error(pred, gt)
-        out["foot_skating"] = foot_skating(np.asarray(pred24)[:n], seq.fps)
+        out["foot_skating"] = foot_skating(np.asarray(pred24)[:n], seq.fps, ground=ground)
     feet = [i for i, j in enumerate(s) if j in FEET]
     if feet:
         out["e_fz"] = foot_height_error(pred, gt, feet)
     column = {j: i for i, j in enumerate(s)}
     if n >= 2 and all(f in column for f in FEET):
-        out["gt_skating"] = foot_skating(gt, seq.fps, feet=[column[f] for f in FEET])
+        out["gt_skating"] = foot_skating(gt, seq.fps, feet=[column[f] for f in FEET], ground=ground)
     out["frames"] = n
     return out
 

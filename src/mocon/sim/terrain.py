@@ -23,8 +23,9 @@ scene SDF sees the steps the simulator collides with.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -236,3 +237,30 @@ class Terrain:
         if not meshes:
             raise MoconError("terrain has no part with a triangle mesh (planes, stairs)")
         return trimesh.util.concatenate(meshes)
+
+
+def ground_height(terrain: Any) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
+    """The height function ``(x, y) -> z`` of a terrain (any of this module's): the highest terrain
+    surface that a vertical ray through ``(x, y)`` meets (``mujoco.mj_ray`` on a model of the terrain
+    alone), or z = 0 where it meets none. What :mod:`mocon.eval.metrics` takes as ``ground``."""
+    import mujoco
+
+    xml = (
+        '<mujoco><default><default class="terrain"><geom/></default></default>'
+        f"<asset>{terrain.asset_xml()}</asset><worldbody>{terrain.worldbody_xml()}</worldbody></mujoco>"
+    )
+    model = mujoco.MjModel.from_xml_string(xml)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    top, down, hit = 1.0e3, np.array([0.0, 0.0, -1.0]), np.zeros(1, dtype=np.int32)
+
+    def height(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=np.float64), np.asarray(y, dtype=np.float64))
+        z = np.zeros(x.size)
+        for i, (xi, yi) in enumerate(zip(x.ravel(), y.ravel(), strict=True)):
+            dist = mujoco.mj_ray(model, data, np.array([xi, yi, top]), down, None, 1, -1, hit)
+            if dist >= 0:
+                z[i] = top - dist
+        return z.reshape(x.shape)
+
+    return height
