@@ -101,3 +101,17 @@ def test_tracked_states_are_the_tracked_path_with_the_trackers_reference(tmp_pat
     bad["states"] = "sampled"
     with pytest.raises(MoconError, match="dataset.states"):
         write_dataset(["walk"], tmp_path / "bad", pairs=2, settings=bad, progress=False)
+
+
+def test_cli_prior_data_quiet_prints_only_its_summary(tmp_path, capfd):
+    from mocon.cli import main
+
+    config.use_overlay({"prior": {"dataset": {"cmaes": {"generations": 2}, "shard_size": 2}}})
+    try:
+        assert main(["prior-data", "walk", "-o", str(tmp_path / "d"), "--pairs", "2", "--quiet"]) == 0
+    finally:
+        config.use_overlay(None)
+    out, err = capfd.readouterr()
+    assert "1 shards (1 written, 0 already there)" in out
+    assert "prior-data shards" not in out + err  # no progress bar
+    assert len(load_dataset(tmp_path / "d")["mu"]) == 2

@@ -17,11 +17,13 @@ def prior_data(
     seed: Annotated[int, typer.Option(help="Seed of the pair choice, noise and CMA-ES.")] = 0,
     workers: Workers = None,
     ray: Ray = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
 ) -> None:
     """Write (state, reference) pairs with CMA-ES pseudo ground truth; a rerun resumes."""
     from mocon.prior.dataset import write_dataset
 
-    r = write_dataset(clips, output, pairs=pairs, seed=seed, where=where(workers, ray, cpus=1))
+    r = write_dataset(clips, output, pairs=pairs, seed=seed, where=where(workers, ray, cpus=1),
+                      progress=not quiet)  # fmt: skip
     typer.echo(
         f"{output}: {r['shards']} shards ({r['done']} written, {r['skipped']} already there); "
         f"mean L_sam of dq=0 {r['zero_loss']:.3f}, of CMA-ES best {r['best_loss']:.3f}"
