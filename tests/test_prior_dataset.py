@@ -101,6 +101,11 @@ def test_tracked_states_are_the_tracked_path_with_the_trackers_reference(tmp_pat
     bad["states"] = "sampled"
     with pytest.raises(MoconError, match="dataset.states"):
         write_dataset(["walk"], tmp_path / "bad", pairs=2, settings=bad, progress=False)
+    bad = copy.deepcopy(ds)
+    bad["cmaes"]["spread"] = "sigma"
+    with pytest.raises(MoconError, match="dataset.cmaes.spread"):
+        write_dataset(["walk"], tmp_path / "bad", pairs=2, settings=bad, progress=False)
+    assert not (tmp_path / "bad").exists()  # refused before anything was written
 
 
 def test_cli_prior_data_quiet_prints_only_its_summary(tmp_path, capfd):

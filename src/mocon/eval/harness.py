@@ -377,9 +377,7 @@ def _fmt(key: str, v: Any) -> str:
         return "–"
     if key in ("success", "scored"):
         return f"{100 * v:.0f}%"
-    if key in ("foot_skating", "gt_skating"):
-        return f"{v:.2f}"
-    if key == "s_per_frame":
+    if key in ("foot_skating", "gt_skating", "s_per_frame"):
         return f"{v:.2f}"
     return f"{v:.1f}"
 

@@ -111,6 +111,15 @@ def score_corrections(
     return out, roll
 
 
+def initial_stds(cmaes: dict[str, Any]) -> np.ndarray | None:
+    """The per-coordinate scale CMA-ES's ``sigma0`` multiplies (``dataset.cmaes.spread``): None for the
+    bound widths (``bounds``, the sampler's default) or the sampling widths (``widths``)."""
+    spread = str(cmaes.get("spread", "bounds"))
+    if spread not in ("bounds", "widths"):
+        raise MoconError(f"prior config: dataset.cmaes.spread must be 'bounds' or 'widths', got {spread!r}")
+    return sampling_widths() if spread == "widths" else None
+
+
 def cmaes_pseudo_gt(
     dyn: Any,
     states: np.ndarray,
@@ -125,15 +134,12 @@ def cmaes_pseudo_gt(
     min_std = float((settings or {}).get("min_std", prior_config()["dataset"]["min_std"]))
     p = states.shape[0]
     ref_feat = dyn.features(ref_states)
-    spread = str(cfg.get("spread", "bounds"))
-    if spread not in ("bounds", "widths"):
-        raise MoconError(f"prior config: dataset.cmaes.spread must be 'bounds' or 'widths', got {spread!r}")
     sampler = CMAESSampler(
         popsize=int(cfg["popsize"]),
         generations=int(cfg["generations"]),
         sigma0=float(cfg["sigma0"]),
         warm_start=False,
-        stds=sampling_widths() if spread == "widths" else None,
+        stds=initial_stds(cfg),
     )
     frame = ReferenceFrame(index=index, pose=np.zeros(NUM_ACTUATED_DOF), state=np.zeros(114))
     zero_loss, _ = score_corrections(
@@ -351,6 +357,10 @@ def write_dataset(
     control = config.load("control")  # the tracker's conventions, recorded with the data
     ds.setdefault("target_lead", float(control.get("target_lead", 0.0)))
     ds.setdefault("ground_reference", bool(control.get("ground_reference", False)))
+    mode = str(ds.get("states", "interpolated"))
+    if mode not in ("interpolated", "tracked"):
+        raise MoconError(f"prior config: dataset.states must be 'interpolated' or 'tracked', got {mode!r}")
+    initial_stds(ds["cmaes"])  # a bad spread fails here, not in every shard
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
     meta = {"clips": names, "pairs": int(pairs), "seed": int(seed), "settings": ds}
@@ -364,9 +374,6 @@ def write_dataset(
     else:
         with atomic_path(meta_path) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
-    mode = str(ds.get("states", "interpolated"))
-    if mode not in ("interpolated", "tracked"):
-        raise MoconError(f"prior config: dataset.states must be 'interpolated' or 'tracked', got {mode!r}")
     tracks, lengths = None, None
     if mode == "tracked":
         tracks = out / "tracks"
