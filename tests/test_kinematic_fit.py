@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from mocon import config as mconfig
 from mocon.cli import main
 from mocon.errors import MoconError
 from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
@@ -106,16 +107,16 @@ def test_scene_terms_lower_foot_height_error_and_penetration_on_stairs(body, sta
 def test_no_foot_ends_below_the_floor_on_a_jump(body):
     """The crouch and take-off of DeepMimic's jump seen by a virtual camera (2 px noise): without the
     penetration term the fit sinks the feet into the floor (the depth of a monocular view trades against
-    height; 1.7 cm with the shipped motion model and the jump's feet retargeted level, 3.3 cm before,
-    ~20 cm with the previous weights); with it no sole point ends more than 1 cm under the surface (9.2
-    mm of 16.6; 3.4 mm when the term held the sole points only). The foot boxes' bottom corners, in the
-    term since, go 7.4 cm under without it (the motion model pitches a planted foot ~18 deg heel-down)
-    and 3.2 cm with it."""
+    height; the motion model pitches a planted foot ~18 deg heel-down, so the foot boxes' bottom corners
+    go 8.4 cm under, the sole points 2 cm); with it, in stages 1-4 and the floor stage, no foot point
+    (sole points and box corners) ends more than 1 cm under the surface (2.8 mm; the corners 3.2 cm
+    without the floor stage)."""
     jump = load_deepmimic("jump", fps=30.0, body=body).slice(0, 30)
     obs = synthetic.observe(synthetic.place_on_ground(jump, body), body, noise_px=2.0, dropout=0.05)
     deepest = {}
     for on in (False, True):
         cfg = FitConfig.default(sdf_resolution=32)
+        assert cfg.stages[-1].floor
         for stage in cfg.stages:
             stage.penetration *= on
         r = fit(obs, obs.camera, body, scene=plane_mesh(0.0), config=cfg, progress=False)
@@ -126,8 +127,8 @@ def test_no_foot_ends_below_the_floor_on_a_jump(body):
         deepest[on] = (-float(sole[..., 2].min()), -float(box[..., 2].min()))
         assert on or "penetration" not in r.history[-1]
     (sole_off, box_off), (sole_on, box_on) = deepest[False], deepest[True]
-    assert sole_off > 0.01 and sole_on < 0.01 and sole_on < 0.7 * sole_off, deepest
-    assert box_on < 0.5 * box_off, deepest
+    assert sole_off > 0.01 and box_off > 0.03, deepest
+    assert sole_on < 0.01 and box_on < 0.01, deepest
 
 
 def test_bad_keypoints_raise(body, walk_obs):
@@ -208,3 +209,10 @@ def test_skating_term_holds_the_fitted_stance_foot_still(body, walk_obs):
         speed[on] = float(step(sole.numpy())[planted].mean())
         assert on == ("skate" in r.history[-1])
     assert planted.sum() > 20 and speed[True] < 0.6 * speed[False], speed
+
+
+def test_a_stage_weight_that_is_not_a_number_is_named():
+    data = mconfig.load("fit")
+    data["stages"][-1]["penetration"] = "1.0e7"  # what YAML makes of 1.0e7 (no sign in the exponent)
+    with pytest.raises(MoconError, match="stage 'floor' penetration must be a number, got '1.0e7'"):
+        FitConfig.from_dict(data)

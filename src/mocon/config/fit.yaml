@@ -34,11 +34,23 @@
 #   bench/fit_real.py (MPJPE / PA-MPJPE / e_S / e_fz / pen mm, skating %; the source's 21.7%):
 #     109.5 / 72.4 / 25.5 / 30.1 / 23.4, 98.5 | 108.0 / 72.0 / 22.1 / 29.9 / 20.3, 97.0 |
 #     109.2 / 71.9 / 22.2 / 30.5 / 21.7, 91.4
+# floor (ours, the last stage; mocon.kinematic.fit): only a per-frame turn u of each foot about its ankle
+# (foot_turn: weight of ||u||^2, rad^2) and the root translation are free, with the penetration weight
+# 100x stage 4's: the deepest point under the floor, with and without the stage (real CMU 01_01 walk,
+# bench/fit_real.py, 4 views, motion model; MPJPE / PA-MPJPE / e_S / e_fz / pen mm): 102.8 / 71.7 / 22.8
+# / 37.7 / 36.7 -> 102.8 / 71.7 / 20.0 / 37.2 / 6.2 (pose-space prior pen 60.8 -> 14.4); the DeepMimic
+# jump test's box corners 31.9 -> ~1 mm under. smooth 200 (stage 4's) lets the body jump up per frame:
+# make demo's fit e_S 9.3 -> 11.7; 2000 8.7; 20000 8.0 but its corners 3.9 mm under. The feet turned
+# alone (translation held) clear only 36.7 -> 30.9 mm on the real walk: the ankle itself is too low.
+# make demo against its truth: fit 50.8 / 41.6 / 9.06 / 17.0 -> 50.8 / 41.6 / 8.69 / 25.3 (the truth's
+# own box corners, placed on the ground by its sole points, go 16 mm under the floor: e_fz rewards a
+# fit that sinks with them); physical, 8 seeds 52.5 / 42.8 / 9.09 / 23.9 -> 53.5 / 43.3 / 9.40 / 23.0.
 stages:
   - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
   - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
   - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
   - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0}
+  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0}
 
 optimizer:
   history_size: 20        # L-BFGS memory

@@ -41,7 +41,13 @@ leg joints (``residual_joints``), ``theta = dec(z) (+) delta`` (rotations compos
 ``w_residual ||delta||^2`` and ``delta``'s second difference in the smoothness term: the decoder couples
 the legs (and frames), so without it the interaction term could lower the stance foot only through
 ``z``, which dragged the swing foot down with it (stairs: e_fz up from 18.7 to 25.2 mm). Each stage runs
-L-BFGS (strong Wolfe line search) on all variables; the interaction term is on in stage 4 only. The
+L-BFGS (strong Wolfe line search) on all variables; the interaction term is on in stage 4 only.
+A ``floor`` stage (the last, ours) then frees only a per-frame turn ``u_t`` of each foot about its ankle,
+``theta_ankle = theta_ankle (+) u``, and the translation ``tau_t``, under the same loss with a far
+larger penetration weight, ``w_turn ||u||^2`` and ``u``'s second difference in the smoothness term:
+the pose the keypoints saw is kept while a foot that ends below the surface is turned (its pitch is
+not in COCO-17) or the body raised out of it, the squared hinge with the stage-4 weight leaving the
+heavily weighted data term free to push a foot corner 3-5 cm under the floor. The
 scene SDF is built before the first stage that uses the scene, over the sole points grown by
 ``sdf_margin``, and rebuilt before a later one if a sole point has left its box.
 
@@ -98,6 +104,8 @@ class Stage:
     residual: float = 0.0  # weight of ||delta||^2 of the per-frame pose residual (latent prior only)
     penetration: float = 0.0  # weight of the one-sided squared hinge below the scene surface
     skate: float = 0.0  # weight of the horizontal steps of sole points on the scene surface
+    floor: bool = False  # only the feet's per-frame turns and the root translation are free
+    foot_turn: float = 0.0  # weight of ||turn||^2 of the feet's per-frame turns (floor stage)
 
 
 @dataclass
@@ -144,6 +152,14 @@ class FitConfig:
             stages = [Stage(**s) for s in data["stages"]]
         except (KeyError, TypeError) as exc:
             raise MoconError(f"fit config: bad 'stages' ({exc})") from None
+        for stage in stages:
+            for f in fields(Stage):
+                value = getattr(stage, f.name)
+                if f.type == "float" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                    raise MoconError(
+                        f"fit config: stage {stage.name!r} {f.name} must be a number, got {value!r}"
+                        " (YAML reads 1.0e7 as text: write 1.0e+7)"
+                    )
         return cls(stages=stages, **flat)
 
     @classmethod
@@ -476,9 +492,14 @@ class _Problem:
         # only; a variable in the stages with a residual weight, zero until the first of them).
         self.res_idx = [j - 1 for j in cfg.residual_joints]  # body-joint index (SMPL joint - 1)
         self.residual = torch.zeros(len(theta0), len(self.res_idx), 3, dtype=dt, requires_grad=True)
+        # Per-frame turn of each foot about its ankle (the floor stage's variable; zero before it).
+        self.turn_idx = [j - 1 for j in ANKLES]
+        self.foot_turn = torch.zeros(len(theta0), len(ANKLES), 3, dtype=dt, requires_grad=True)
         self.sdf: SceneSDF | None = None
 
     def params_for(self, stage: Stage) -> list[torch.Tensor]:
+        if stage.floor:
+            return [self.foot_turn, self.trans]
         extra = [self.residual] if self.prior is not None and stage.residual > 0 else []
         return [self.root, self.pose_var, self.trans, self.shape, *extra]
 
@@ -488,14 +509,17 @@ class _Problem:
 
     @property
     def theta(self) -> torch.Tensor:
-        """(T, 23, 3) body axis-angles: the pose variable, or the decoding of z composed with the residual."""
+        """(T, 23, 3) body axis-angles: the pose variable, or the decoding of z composed with the residual;
+        then the ankles composed with the feet's turns."""
         if self.prior is None:
-            return self.pose_var
-        theta = self.prior.decode_poses(self.pose_var)
-        if not self.res_idx:
-            return theta
-        composed = roma.rotvec_composition([theta[:, self.res_idx], self.residual])
-        return theta.index_copy(1, torch.as_tensor(self.res_idx), composed)
+            theta = self.pose_var
+        else:
+            theta = self.prior.decode_poses(self.pose_var)
+            if self.res_idx:
+                composed = roma.rotvec_composition([theta[:, self.res_idx], self.residual])
+                theta = theta.index_copy(1, torch.as_tensor(self.res_idx), composed)
+        turned = roma.rotvec_composition([theta[:, self.turn_idx], self.foot_turn])
+        return theta.index_copy(1, torch.as_tensor(self.turn_idx), turned)
 
     def forward(self, theta: torch.Tensor | None = None) -> BodyOutput:
         theta = self.theta if theta is None else theta
@@ -521,9 +545,13 @@ class _Problem:
             )
             if self.prior is not None and stage.residual > 0:
                 smooth = smooth + (d2(self.residual) ** 2).sum()
+            if stage.floor:
+                smooth = smooth + (d2(self.foot_turn) ** 2).sum()
         terms["smooth"] = smooth
         if self.prior is not None and stage.residual > 0:
             terms["residual"] = (self.residual**2).sum()
+        if stage.floor:
+            terms["foot_turn"] = (self.foot_turn**2).sum()
         if self.sdf is not None and (stage.penetration > 0 or stage.interaction > 0 or stage.skate > 0):
             points = penetration_points(self.body, out, self.shape, cfg)  # joints, soles, box corners
             dist = self.sdf.sample(points)  # (T, 36)
@@ -556,6 +584,7 @@ class _Problem:
             "residual": stage.residual,
             "penetration": stage.penetration,
             "skate": stage.skate,
+            "foot_turn": stage.foot_turn,
         }
         total = sum(weights[k] * v for k, v in terms.items())
         return total, terms  # type: ignore[return-value]
@@ -608,10 +637,12 @@ def fit(
     prior = resolve_motion_prior(cfg.motion_prior if motion_prior == "config" else motion_prior)
     prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg, prior)
     history: list[dict[str, float]] = []
-    total_iters = sum(s.iterations for s in cfg.stages)
+    total_iters = sum(s.iterations for s in cfg.stages if scene is not None or not s.floor)
     bar = tqdm(total=total_iters, desc="fit", unit="it", disable=not progress, leave=False)
     try:
         for stage in cfg.stages:
+            if stage.floor and scene is None:
+                continue  # nothing to clear
             stage = Stage(**{**stage.__dict__, "interaction": stage.interaction if interaction else 0.0})
             if scene is None:
                 stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0, "skate": 0.0})
