@@ -28,7 +28,7 @@ import numpy as np
 
 from mocon.body import load_body_model
 from mocon.control.dynamics import SimDynamics
-from mocon.control.samplers import default_sampler, make_sampler
+from mocon.control.samplers import Sampler, default_sampler, make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.eval import metrics
 from mocon.formats.deepmimic import load_deepmimic
@@ -37,16 +37,17 @@ from mocon.motion import Motion
 CLIPS = ("walk", "run", "jump", "kick", "punch", "dance_a", "spinkick", "cartwheel")
 
 
-def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k: int, seed: int,
+def track_clip(dyn: SimDynamics, clip: str, sampler: str | Sampler, trials: int, n: int, k: int, seed: int,
                frames: int = 0, per_trial: bool = False) -> dict[str, float]:  # fmt: skip
-    """The table row of one clip and sampler (see the module docstring); ``per_trial`` prints a line
-    per trial as well (seed, success, frames, MPJPE, W-MPJPE, e_fz), to compare settings trial by trial."""
+    """The table row of one clip and sampler (a name of ``config/control.yaml`` or a sampler; see the
+    module docstring); ``per_trial`` prints a line per trial as well (seed, success, frames, MPJPE,
+    W-MPJPE, e_fz), to compare settings trial by trial."""
     body = dyn.body
     ref = Motion.load(clip) if clip.endswith(".npz") else load_deepmimic(clip, fps=30, body=body)
     if frames:
         ref = ref.slice(0, frames)
     st = TrackSettings.from_config(num_samples=n, num_saved=k)
-    tr = Tracker(dyn, make_sampler(sampler), st)
+    tr = Tracker(dyn, make_sampler(sampler) if isinstance(sampler, str) else sampler, st)
     tr.setup(ref, None)
     rows = []
     for i in range(trials):
@@ -70,7 +71,7 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str, trials: int, n: int, k
         })  # fmt: skip
         if per_trial:
             r0 = rows[-1]
-            print(f"  {clip} {sampler} seed {seed + i}: success {r.success}, {f} frames, "
+            print(f"  {clip} {tr.sampler.name} seed {seed + i}: success {r.success}, {f} frames, "
                   f"MPJPE {r0['mpjpe']:.1f}, W-MPJPE {r0['w_mpjpe']:.1f}, e_fz {r0['e_fz']:.1f} mm",
                   flush=True)
     ok = [r for r in rows if r["success"]] or rows
