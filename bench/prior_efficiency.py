@@ -10,11 +10,12 @@ held-apart real capture works too) is tracked ``--trials`` times by each sampler
 samples per frame, K start states kept (``bench/fidelity.py``'s ``track_clip``: the same reference
 preparation, metrics and seeds). ``prior`` is the two-branch prior (``--weights``, the shipped
 ``prior.pt`` by default), ``kl`` the KL-only prior (``--kl-weights``, the shipped ``prior_kl.pt``), both
-drawing at ``--sigma-scale`` times the encoder's sigma (``prior.yaml``'s ``sampler.sigma_scale`` when not
-given). CMA-ES gets the same rollouts, ``max(1, N // (K * popsize))`` generations of its popsize per
-start state (so at small N it runs under budget: one generation is K * popsize rollouts), and, unless
-``--no-cmaes-full``, one row at its full ``control.yaml`` generations (``cmaes_full``). Per clip,
-sampler and N: success over the trials and, over the successful trials (all when none succeeded),
+drawing at ``--sigma-scale`` times the encoder's sigma (``prior.yaml``'s ``sampler.sigma_scale`` when
+not given).
+CMA-ES gets the same rollouts, ``max(1, N // (K * popsize))`` generations of its popsize per start state
+(so at small N it runs under budget: one generation is K * popsize rollouts), and, unless
+``--no-cmaes-full``, one row at its full ``control.yaml`` generations (``cmaes_full``). Per clip, sampler
+and N: success over the trials and, over the successful trials (all when none succeeded),
 root-relative MPJPE and e_S (mm), frames reached and seconds per frame. Trials take ~0.3-1.5 s per
 frame per 1000 samples on 2 cores: the default table is hours; ``--budgets 200 1000 --trials 2`` is a
 quick look. Last line: ``name=value`` pairs ``<clip>_<sampler>_<N>_success=...`` and ``..._mpjpe=...``.
