@@ -39,7 +39,7 @@
 # 100x stage 4's: the deepest point under the floor, with and without the stage (real CMU 01_01 walk,
 # bench/fit_real.py, 4 views, motion model; MPJPE / PA-MPJPE / e_S / e_fz / pen mm): 102.8 / 71.7 / 22.8
 # / 37.7 / 36.7 -> 102.8 / 71.7 / 20.0 / 37.2 / 6.2 (pose-space prior pen 60.8 -> 14.4); the DeepMimic
-# jump test's box corners 31.9 -> ~1 mm under. smooth 200 (stage 4's) lets the body jump up per frame:
+# jump test's box corners 31.9 -> 2.8 mm under. smooth 200 (stage 4's) lets the body jump up per frame:
 # make demo's fit e_S 9.3 -> 11.7; 2000 8.7; 20000 8.0 but its corners 3.9 mm under. The feet turned
 # alone (translation held) clear only 36.7 -> 30.9 mm on the real walk: the ankle itself is too low.
 # make demo against its truth: fit 50.8 / 41.6 / 9.06 / 17.0 -> 50.8 / 41.6 / 8.69 / 25.3 (the truth's
