@@ -35,7 +35,10 @@ from mocon.prior.sampler import PriorSampler, default_weights
 
 
 def build(name: str, n: int, k: int, a: argparse.Namespace) -> Sampler:
-    """The sampler ``name`` at budget ``n`` (CMA-ES: generations of the same rollouts)."""
+    """The sampler ``name`` at budget ``n`` (CMA-ES: generations of the same rollouts; ``cmaes_full``:
+    its ``control.yaml`` generations)."""
+    if name == "cmaes_full":
+        return make_sampler("cmaes")
     if name == "prior":
         return PriorSampler(a.weights, sigma_scale=a.sigma_scale)
     if name == "kl":
@@ -73,8 +76,7 @@ def main() -> None:
         for clip in a.clips:
             tag = Path(clip).stem
             for name, n in runs:
-                sampler = make_sampler("cmaes") if name == "cmaes_full" else build(name, n, a.k, a)
-                r = track_clip(dyn, clip, sampler, a.trials, n, a.k, a.seed)
+                r = track_clip(dyn, clip, build(name, n, a.k, a), a.trials, n, a.k, a.seed)
                 print(f"{tag} | {name} | {n} | {r['success'] * a.trials:.0f}/{a.trials} | "
                       f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | {r['e_s']:.2f} | "
                       f"{r['s_per_frame']:.2f}", flush=True)  # fmt: skip

@@ -41,13 +41,13 @@ from mocon.formats.deepmimic import load_deepmimic
 from mocon.prior.dataset import prior_config
 
 
-def beam_pairs(tr: Tracker, seed: int, min_std: float) -> tuple[dict[str, np.ndarray], bool, int]:
-    """One trial of ``tr`` (set up on a clip): its beam's pairs and targets (module text), success,
-    frames reached."""
+def beam_pairs(tr: Tracker, seed: int, min_std: float, free: np.ndarray
+               ) -> tuple[dict[str, np.ndarray], bool, int]:  # fmt: skip
+    """One trial of ``tr`` (set up on a clip): its beam's pairs and targets (module text; ``free``: the
+    sampled coordinates), success, frames reached."""
     kept: dict[str, object] = {}
     result = tr.run_trial(seed, checkpoint=lambda st: kept.__setitem__("state", st))
     beams = kept["state"].beams  # type: ignore[attr-defined]
-    free = sampling_widths() > 0
     rows: dict[str, list[np.ndarray]] = {k: [] for k in ("state", "ref_state", "base", "mu", "std", "frame")}
     for t in range(1, len(beams)):
         b, prev = beams[t], beams[t - 1]
@@ -79,6 +79,7 @@ def main() -> None:
     meta = {"clips": a.clips, "pseudo_gt": "beam", "n": a.n, "k": a.k, "seed": a.seed,
             "settings": {**cfg["dataset"], "target_lead": settings.target_lead}}  # fmt: skip
     (out / "meta.json").write_text(json.dumps(meta, indent=1))
+    w = sampling_widths()
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
     try:
         for i, clip in enumerate(a.clips):
@@ -87,14 +88,13 @@ def main() -> None:
                 continue
             tr = Tracker(dyn, make_sampler("uniform"), settings)
             tr.setup(load_deepmimic(clip, fps=float(cfg["dataset"]["fps"]), body=dyn.body), None)
-            arrays, success, frames = beam_pairs(tr, a.seed, float(cfg["dataset"]["min_std"]))
+            arrays, success, frames = beam_pairs(tr, a.seed, float(cfg["dataset"]["min_std"]), w > 0)
             n = len(arrays["frame"])
             arrays.update(ref_joints=dyn.features(arrays["ref_state"]).joints, best=arrays["mu"],
                           zero_loss=np.zeros(n), best_loss=np.zeros(n), mean_loss=np.zeros(n),
                           clip=np.array([clip] * n))  # fmt: skip
             with atomic_path(path) as tmp, open(tmp, "wb") as fh:
                 np.savez(fh, **arrays)
-            w = sampling_widths()
             ratio = np.median(arrays["std"][:, w > 0] / w[w > 0])
             print(f"{clip}: success {success}, {frames} frames, {n} pairs, kept std {ratio:.3f} w",
                   flush=True)

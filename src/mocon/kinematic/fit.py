@@ -155,7 +155,8 @@ class FitConfig:
         for stage in stages:
             for f in fields(Stage):
                 value = getattr(stage, f.name)
-                if f.type == "float" and (isinstance(value, bool) or not isinstance(value, (int, float))):
+                number = isinstance(value, (int, float)) and not isinstance(value, bool)
+                if f.type in ("float", float) and not number:
                     raise MoconError(
                         f"fit config: stage {stage.name!r} {f.name} must be a number, got {value!r}"
                         " (YAML reads 1.0e7 as text: write 1.0e+7)"
@@ -637,12 +638,11 @@ def fit(
     prior = resolve_motion_prior(cfg.motion_prior if motion_prior == "config" else motion_prior)
     prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg, prior)
     history: list[dict[str, float]] = []
-    total_iters = sum(s.iterations for s in cfg.stages if scene is not None or not s.floor)
+    stages = [s for s in cfg.stages if scene is not None or not s.floor]  # no scene: no floor to clear
+    total_iters = sum(s.iterations for s in stages)
     bar = tqdm(total=total_iters, desc="fit", unit="it", disable=not progress, leave=False)
     try:
-        for stage in cfg.stages:
-            if stage.floor and scene is None:
-                continue  # nothing to clear
+        for stage in stages:
             stage = Stage(**{**stage.__dict__, "interaction": stage.interaction if interaction else 0.0})
             if scene is None:
                 stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0, "skate": 0.0})
