@@ -16,7 +16,8 @@ CMA-ES gets the same rollouts, ``max(1, N // (K * popsize))`` generations of its
 (so at small N it runs under budget: one generation is K * popsize rollouts), and, unless
 ``--no-cmaes-full``, one row at its full ``control.yaml`` generations (``cmaes_full``). Per clip, sampler
 and N: success over the trials and, over the successful trials (all when none succeeded),
-root-relative MPJPE and e_S (mm), frames reached and seconds per frame. Trials take ~0.3-1.5 s per
+root-relative MPJPE, e_S and e_fz (mm) and foot skating beside the clip's own, frames reached and seconds
+per frame. Trials take ~0.3-1.5 s per
 frame per 1000 samples on 2 cores: the default table is hours; ``--budgets 200 1000 --trials 2`` is a
 quick look. Last line: ``name=value`` pairs ``<clip>_<sampler>_<N>_success=...`` and ``..._mpjpe=...``.
 """
@@ -66,7 +67,7 @@ def main() -> None:
     scale = a.sigma_scale if a.sigma_scale is not None else config.load("prior")["sampler"]["sigma_scale"]
     print(f"setting: K={a.k} trials={a.trials} threads={a.threads} seed={a.seed} sigma_scale={scale} "
           f"weights={a.weights} kl_weights={a.kl_weights}", flush=True)  # fmt: skip
-    print("clip | sampler | N | success | frames | MPJPE mm | e_S mm | s/frame")
+    print("clip | sampler | N | success | frames | MPJPE mm | e_S mm | e_fz mm | skating (clip) | s/frame")
     runs = [(name, n) for name in a.samplers for n in a.budgets]
     if "cmaes" in a.samplers and not a.no_cmaes_full:
         runs.append(("cmaes_full", max(a.budgets)))
@@ -79,7 +80,8 @@ def main() -> None:
                 r = track_clip(dyn, clip, build(name, n, a.k, a), a.trials, n, a.k, a.seed)
                 print(f"{tag} | {name} | {n} | {r['success'] * a.trials:.0f}/{a.trials} | "
                       f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | {r['e_s']:.2f} | "
-                      f"{r['s_per_frame']:.2f}", flush=True)  # fmt: skip
+                      f"{r['e_fz']:.1f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['s_per_frame']:.2f}",
+                      flush=True)  # fmt: skip
                 key = f"{tag}_{name}_{n}"
                 pairs += [f"{key}_success={r['success']:.2f}", f"{key}_mpjpe={r['mpjpe']:.1f}"]
     finally:
