@@ -187,6 +187,13 @@ weights:
   # 0.86 / 0/2 (16 of 25 frames); 3000: 42.0, 0.67 / 1/2 77 mm: less sliding only for a worse pose.
   # (A root angular-velocity term ||w_0 - w~_0||^2 at 0.1 / 1: jump 34 / 31 of 54 frames, kick 36 / 28
   # of 47, against 32 and 37 without: not added.)
+  # (A foot-height term, public SamCon's end-effector height on the feet: sum over ankles and toes of
+  # (z - z~)^2, world, m^2. make demo, `mocon demo --trials 1 --seed S`, S = 0-7, means (MPJPE /
+  # PA-MPJPE / e_S / e_fz mm against the truth, skating): 0 53.49 / 43.31 / 9.40 / 23.04, 0.94; 100
+  # 52.35 / 42.26 / 9.52 / 22.77, 0.91 (per seed 50.5-55.0); 300 (seeds 0-3) 54.59 / 45.25 / 10.25 /
+  # 24.88. Within the seeds' spread: not added. Rolling friction 0.03 instead of 0.3 (the MuJoCo
+  # elliptic cone shares it with sliding): seeds 0-7 53.67 / 42.66 / 9.33 / 23.07 (seeds 0-3 51.1,
+  # 4-7 56.2); 0.01 / 0.1 / condim 3 (seeds 0-3) 53.2 / 53.0 / 53.7 against 54.0: no change.)
   foot_slide: 0.0
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
