@@ -14,6 +14,7 @@ from mocon.kinematic.camera_estimate import (
     CameraEstimateConfig,
     camera_from_detections,
     estimate_camera,
+    walking_speed,
 )
 from mocon.kinematic.camera_files import load_camera
 from test_kinematic_helpers import body_model
@@ -74,7 +75,10 @@ def test_walk_across_the_view_holds_height_and_focal_at_the_prior(walk, body, ca
     one that puts the feet on the ground from there (measured +2.3 / -1.7 deg)."""
     h, pitch, *_ = case
     obs = _view(walk, body, *case)
-    est = estimate_camera(obs.keypoints, obs.camera.width, obs.camera.height, body)
+    # with the frame rate the walking speed could set the height, but across the view at one distance
+    # the speed is the same from any height (module docstring): the prior's stays
+    est = estimate_camera(obs.keypoints, obs.camera.width, obs.camera.height, body, fps=30.0)
+    assert est.height_from_speed is None, est.summary()
     cfg = CameraEstimateConfig.default()
     assert sorted(est.held) == ["focal", "height"], est.summary()
     assert all(std > cfg.max_posterior_std[key] for std, key in zip(
@@ -89,6 +93,52 @@ def test_walk_across_the_view_holds_height_and_focal_at_the_prior(walk, body, ca
     assert "height 1.40 m (posterior std " in held, line
     assert "focal 1469 px = 53 deg diagonal (posterior std " in held, line
     assert "% (log) > 10.0% (log): the person's distance to the camera barely changes)" in held, line
+
+
+def _walk_speed(walk) -> float:
+    """The clip's mean horizontal root speed (m/s; the DeepMimic walk: 0.93)."""
+    _, joints = walk
+    return float(np.linalg.norm(np.diff(joints[:, 0, :2], axis=0), axis=1).mean() * 30.0)
+
+
+def test_the_walking_speed_sets_a_height_the_keypoints_leave_open(walk, body):
+    """A street camera 6 m up, 15 deg down, the walk 20 m away coming nearer at 45 deg: the person's size
+    barely changes, so the height is held; at the prior's 1.4 m the pitch comes out 2 deg and the walk
+    is stretched. Given the walk's own speed the profile finds the height (measured 6.06 / 6.00 m,
+    pitch 14.7 / 14.5 deg, seeds 0 / 1); the shipped 1.35 m/s (this walk is a slow 0.93) gives 3.9 m."""
+    obs = _view(walk, body, 6.0, 15.0, 1.0, 20.0, -45.0)
+    w, h = obs.camera.width, obs.camera.height
+    held = estimate_camera(obs.keypoints, w, h, body)
+    assert "height" in held.held and held.height_from_speed is None
+    assert held.height_m == pytest.approx(1.4) and abs(held.pitch_deg - 15.0) > 10.0, held.summary()
+    speed = _walk_speed(walk)
+    cfg = CameraEstimateConfig.default(walking_speed={**CameraEstimateConfig.default().walking_speed,
+                                                      "speed_mps": speed})  # fmt: skip
+    est = estimate_camera(obs.keypoints, w, h, body, cfg, fps=30.0)
+    assert est.height_from_speed == pytest.approx(speed), est.summary()
+    assert abs(est.height_m - 6.0) < 0.3, est.summary()
+    assert abs(est.pitch_deg - 15.0) < 1.5, est.summary()
+    assert f"height {est.height_m:.2f} m from the person's walking speed ({speed:.2f} m/s" in est.summary()
+    # the default speed moves the height the right way from the prior's
+    default = estimate_camera(obs.keypoints, w, h, body, fps=30.0)
+    assert 2.5 < default.height_m < 6.0 and default.pitch_deg > 5.0, default.summary()
+
+
+def test_walking_speed_is_robust_to_a_detector_that_jumps_to_someone_else():
+    t = np.arange(60) / 10.0  # 6 s at 10 fps, 1.2 m/s along +x
+    ground = np.stack([1.2 * t, np.zeros_like(t)], axis=1)
+    ground[25:33] += [7.0, 3.0]  # 0.8 s of another person far off
+    assert walking_speed(ground, t, 1.0) == pytest.approx(1.2, rel=0.02)
+    assert walking_speed(np.zeros((60, 2)), t, 1.0) == 0.0
+    assert walking_speed(ground[:2], t[:2], 1.0) == 0.0  # too few points in any window
+
+
+def test_a_bad_walking_speed_profile_is_named():
+    walk = CameraEstimateConfig.default().walking_speed
+    with pytest.raises(MoconError, match="walking_speed.heights must be"):
+        CameraEstimateConfig.default(walking_speed={**walk, "heights": [5.0, 1.0, 12]})
+    with pytest.raises(MoconError, match="unknown field"):
+        CameraEstimateConfig.default(walking_speed={**walk, "speed": 1.3})
 
 
 def test_posterior_std_bounds_must_be_positive():

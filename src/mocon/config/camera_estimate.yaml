@@ -56,3 +56,14 @@ bounds:
   pitch_deg: [-30.0, 50.0]
   roll_deg: [-30.0, 30.0]
   height_m: [0.1, 20.0]
+# A held height set by the person's walking speed instead (mocon.kinematic.camera_estimate, module
+# docstring): the height at which the ground point's speed (median over windows of window_s of a
+# straight-line fit) is speed_mps, among the heights of the profile (log-spaced: lowest, highest m,
+# count) whose chi^2 is within max_delta_chi2 of the best (4: two sigmas of one parameter), where
+# |d log speed / d log height| >= min_sensitivity. 1.35 m/s: the comfortable walking speed of adults (Bohannon 1997: 1.27-1.46).
+walking_speed:
+  speed_mps: 1.35
+  window_s: 1.0
+  heights: [0.5, 15.0, 12]
+  max_delta_chi2: 4.0
+  min_sensitivity: 0.3

@@ -43,6 +43,23 @@ body offsets ``delta_t`` pulls the horizontal scale of the scene, and with it ``
 -13.5% at ``body_offset_sigma_m`` 0.1, -0.3% at 1.0 for a 1.5 m / 10 deg camera).
 :attr:`CameraEstimate.summary` names what was held and why.
 
+The walking speed. A held height is the prior's 1.4 m whatever the camera; where the person walks with
+a component towards or away from the camera, the height sets that walk's speed instead (the depth of
+a ground point moves ``d^2 / (f h)`` metres per pixel row at distance ``d``: a camera placed too low
+stretches the approach). So when the height is held and the frame rate is known, the estimate is
+profiled over heights (``config walking_speed.heights``, the other held parameters held, the rest
+solved at each) and the height is the one at which the person's speed, the median over windows of
+``window_s`` of the speed of a straight-line fit of the ground points, is ``speed_mps``: among the
+heights whose chi^2 (the squared level residuals and body offsets, in units of their sigmas) is within
+``max_delta_chi2`` of the profile's best (those the keypoints cannot tell apart), and only where
+the speed depends on the height (``|d log v / d log h| >= min_sensitivity``; a walk across the view
+at one distance has the same speed from any height) and the profile reaches that speed (a person who
+stands has no walking speed); else the prior's height. The speed is a prior like the height's, only a
+better one for a walking person: on a synthetic street view (6 m, 15 deg down, 20 m away) the walk's
+own speed gives back the height within 1% and the pitch within 0.5 deg, where 1.4 m puts the pitch at
+2 deg (``tests/test_kinematic_camera_estimate.py``); a walk 30% slower than ``speed_mps`` comes out
+with the camera 23-35% lower.
+
 Too few usable frames (:class:`NoCameraEstimate`, naming why) fall back to
 :meth:`Camera.default_for_image` with a warning (:func:`camera_from_detections`).
 """
@@ -71,7 +88,8 @@ from mocon.kinematic.camera import MIN_DEPTH, Camera, fov_focal
 ESTIMATED_CAMERA_FILE = "camera_estimated.json"
 FIELDS = ("levels", "ground_level_lift_m", "min_confidence", "min_levels", "min_frames", "max_frames",
           "pixel_sigma", "body_offset_sigma_m", "prior", "max_posterior_std", "init_pitch_deg",
-          "bounds")  # fmt: skip
+          "bounds", "walking_speed")  # fmt: skip
+WALK_FIELDS = ("speed_mps", "window_s", "heights", "max_delta_chi2", "min_sensitivity")
 PRIOR_FIELDS = ("focal_log_sigma", "pitch_deg", "pitch_sigma_deg", "roll_sigma_deg", "height_m",
                 "height_log_sigma")  # fmt: skip
 LEVEL_FIELDS = ("name", "keypoints")
@@ -106,6 +124,7 @@ class CameraEstimateConfig:
     max_posterior_std: dict[str, float]
     init_pitch_deg: list[float]
     bounds: dict[str, list[float]]
+    walking_speed: dict[str, Any]
 
     @classmethod
     def default(cls, **overrides: Any) -> CameraEstimateConfig:
@@ -115,6 +134,16 @@ class CameraEstimateConfig:
         refuse_unknown_fields(f"{src}: prior", data["prior"], PRIOR_FIELDS)
         refuse_unknown_fields(f"{src}: bounds", data["bounds"], BOUND_FIELDS)
         refuse_unknown_fields(f"{src}: max_posterior_std", data["max_posterior_std"], MAX_STD_FIELDS)
+        refuse_unknown_fields(f"{src}: walking_speed", data["walking_speed"], WALK_FIELDS)
+        walk = data["walking_speed"]
+        grid = walk.get("heights")
+        if not (isinstance(grid, list) and len(grid) == 3 and 0 < float(grid[0]) < float(grid[1])
+                and int(grid[2]) >= 3):  # fmt: skip
+            raise MoconError(
+                f"{src}: walking_speed.heights must be [lowest m, highest m, count >= 3], got {grid}"
+            )
+        if not all(float(walk.get(k, 0.0)) > 0.0 for k in ("speed_mps", "window_s", "max_delta_chi2")):
+            raise MoconError(f"{src}: walking_speed needs a positive speed_mps, window_s and max_delta_chi2")
         missing = [k for k in MAX_STD_FIELDS if not float(data["max_posterior_std"].get(k, 0.0)) > 0.0]
         if missing:
             raise MoconError(f"{src}: max_posterior_std needs a positive {', '.join(missing)}")
@@ -144,6 +173,9 @@ class CameraEstimate:
     # units of max_std (config max_posterior_std), which it exceeded.
     held: dict[str, float]
     max_std: dict[str, float]
+    # The walking speed (m/s) that set a held height (module docstring), None where the height is the
+    # keypoints' or the prior's.
+    height_from_speed: float | None = None
 
     def summary(self) -> str:
         """One line: what was estimated, what was held at the prior and why."""
@@ -155,9 +187,14 @@ class CameraEstimate:
         line = f"camera estimated from {self.frames} frames: " + ", ".join(
             v for k, v in values.items() if k not in self.held
         )
-        if self.held:
+        held = dict(self.held)
+        if self.height_from_speed is not None and "height" in held:
+            std = 100.0 * held.pop("height")
+            line += (f"; {values['height']} from the person's walking speed ({self.height_from_speed:.2f} "
+                     f"m/s; the keypoints alone leave it open, posterior std {std:.1f}% (log))")  # fmt: skip
+        if held:
             reasons = []
-            for name, std in self.held.items():
+            for name, std in held.items():
                 key = MAX_STD_FIELDS[PARAM_NAMES.index(name)]
                 unit = " deg" if key.endswith("_deg") else "% (log)"
                 scale = 1.0 if key.endswith("_deg") else 100.0
@@ -216,11 +253,52 @@ def _initial(pix: np.ndarray, ok: np.ndarray, z: np.ndarray, f0: float, centre: 
     return np.concatenate([[math.log(f0), pitch, 0.0, math.log(h)], ground[:, 0], y, np.zeros(2 * len(y))])
 
 
+def walking_speed(ground: np.ndarray, times: np.ndarray, window_s: float) -> float:
+    """The speed (m/s) of (T, 2) ground points at ``times`` (s): the median over windows of ``window_s``
+    (starting at every point) of the speed of a least-squares straight line through the window's
+    points, robust to a detector that jumps to another person for a while. 0 with fewer than 3 points
+    in every window."""
+    speeds = []
+    for t0 in times:
+        inside = (times >= t0) & (times <= t0 + window_s)
+        if inside.sum() < 3 or times[inside][-1] - t0 < 0.5 * window_s:
+            continue
+        t = times[inside] - times[inside].mean()
+        slope = t @ (ground[inside] - ground[inside].mean(axis=0)) / (t @ t)
+        speeds.append(float(np.linalg.norm(slope)))
+    return float(np.median(speeds)) if speeds else 0.0
+
+
+def _height_at_speed(
+    grid: np.ndarray, chi2: np.ndarray, speed: np.ndarray, ws: dict[str, Any]
+) -> float | None:
+    """The height of the profile (heights ``grid``, the data's chi^2 and the walking speed at each) at
+    which the speed is ``speed_mps``, interpolated in log-log between neighbouring heights that the
+    keypoints allow (chi^2 within ``max_delta_chi2`` of the best); the crossing nearest the best height.
+    None where the speed barely depends on the height there or never reaches ``speed_mps``."""
+    allowed = (chi2 <= chi2.min() + float(ws["max_delta_chi2"])) & (speed > 0)
+    idx = np.flatnonzero(allowed)
+    if len(idx) < 2:
+        return None
+    lh, lv = np.log(grid), np.log(np.maximum(speed, 1e-9))
+    if abs(lv[idx[-1]] - lv[idx[0]]) / (lh[idx[-1]] - lh[idx[0]]) < float(ws["min_sensitivity"]):
+        return None
+    target, best = math.log(float(ws["speed_mps"])), int(np.argmin(chi2))
+    crossings = []
+    for i in idx[:-1]:
+        if allowed[i + 1] and (lv[i] - target) * (lv[i + 1] - target) <= 0 and lv[i] != lv[i + 1]:
+            a = (target - lv[i]) / (lv[i + 1] - lv[i])
+            crossings.append((abs(i + a - best), lh[i] + a * (lh[i + 1] - lh[i])))
+    return math.exp(min(crossings)[1]) if crossings else None
+
+
 def estimate_camera(
-    keypoints: np.ndarray, width: int, height: int, body: BodyModel, cfg: CameraEstimateConfig | None = None
+    keypoints: np.ndarray, width: int, height: int, body: BodyModel, cfg: CameraEstimateConfig | None = None,
+    fps: float | None = None,
 ) -> CameraEstimate:
     """The camera (module docstring) from (T, 17, 3) keypoints x, y, confidence of a ``width`` x ``height``
-    video of one person on the ground. Raises :class:`NoCameraEstimate` when too few frames count."""
+    video of one person on the ground; ``fps`` (the keypoints' frame rate) lets the walking speed set a
+    height the keypoints leave open. Raises :class:`NoCameraEstimate` when too few frames count."""
     cfg = cfg or CameraEstimateConfig.default()
     kp = np.asarray(keypoints, dtype=np.float64)
     if kp.ndim != 3 or kp.shape[1:] != (NUM_KEYPOINTS, 3):
@@ -312,8 +390,26 @@ def estimate_camera(
     std_in_cfg_units = std / np.array([1.0, math.pi / 180.0, math.pi / 180.0, 1.0])  # log, deg, deg, log
     limit = np.array([cfg.max_posterior_std[name] for name in MAX_STD_FIELDS])
     held = np.flatnonzero(std_in_cfg_units > limit)
+    fixed = {int(i): float(mu[i]) for i in held}
     if len(held):
-        p, _ = solve({int(i): float(mu[i]) for i in held})
+        p, _ = solve(fixed)
+
+    speed_used = None
+    if 3 in fixed and fps:
+        # the held height from the walking speed (module docstring): profile over heights
+        ws = cfg.walking_speed
+        times = frames / float(fps)
+        lo, hi, n = float(ws["heights"][0]), float(ws["heights"][1]), int(ws["heights"][2])
+        grid = np.geomspace(max(lo, bd["height_m"][0]), min(hi, bd["height_m"][1]), n)
+        profile = [solve(fixed | {3: math.log(h)})[0] for h in grid]
+        # the data's chi^2 (level residuals and body offsets, not the camera priors) along the profile
+        chi2 = np.array([float(np.sum(residuals(q)[:-NUM_CAMERA_PARAMS] ** 2)) for q in profile])
+        speed = np.array([walking_speed(np.stack([q[4:4 + T], q[4 + T:4 + 2 * T]], axis=1), times,
+                                        float(ws["window_s"])) for q in profile])  # fmt: skip
+        h_walk = _height_at_speed(grid, chi2, speed, ws)
+        if h_walk is not None:
+            p, _ = solve(fixed | {3: math.log(h_walk)})
+            speed_used = float(ws["speed_mps"])
     err = np.linalg.norm(project(p) - pix, axis=-1)[ok]
     f, pitch, roll, h = math.exp(p[0]), p[1], p[2], math.exp(p[3])
     R = camera_rotation(pitch, roll)
@@ -321,7 +417,8 @@ def estimate_camera(
     camera = Camera(K=K, R=R, t=-R @ np.array([0.0, 0.0, h]), width=width, height=height)
     why = {PARAM_NAMES[i]: float(std_in_cfg_units[i]) for i in held}
     return CameraEstimate(camera, h, math.degrees(pitch), math.degrees(roll), f, T,
-                          float(np.sqrt(np.mean(err**2))), why, cfg.max_posterior_std)  # fmt: skip
+                          float(np.sqrt(np.mean(err**2))), why, cfg.max_posterior_std,
+                          speed_used)  # fmt: skip
 
 
 def camera_from_detections(track: KeypointTrack, body: BodyModel, out_dir: Path) -> Camera:
@@ -331,7 +428,7 @@ def camera_from_detections(track: KeypointTrack, body: BodyModel, out_dir: Path)
         raise MoconError(f"{track.source}: no image size in the keypoint file; pass --camera CAMERA.json")
     width, height = int(track.width), int(track.height)
     try:
-        est = estimate_camera(track.keypoints, width, height, body)
+        est = estimate_camera(track.keypoints, width, height, body, fps=track.fps)
     except NoCameraEstimate as exc:
         print(f"warning: {track.source}: no camera estimate ({exc}); assuming a level camera 1 m above "
               "the ground with the image-size focal length", file=sys.stderr)  # fmt: skip
