@@ -84,3 +84,14 @@ def test_capture_bad_input_is_a_clear_error(tmp_path, capsys):
     code = main(["capture", str(tmp_path / "nope.mp4"), "-o", str(tmp_path / "out"), "--quiet"])
     assert code == 2
     assert "nope.mp4: no such file" in capsys.readouterr().err
+
+
+def test_capture_names_a_missing_motion_prior(tmp_path, capsys):
+    """``--motion-prior`` is checked before anything runs, as in ``mocon fit``."""
+    kp = tmp_path / "kp.json"
+    kp.write_text("[]")
+    code = main(["capture", str(kp), "-o", str(tmp_path / "out"), "--motion-prior", str(tmp_path / "no.pt"),
+                 "--quiet"])  # fmt: skip
+    assert code == 2
+    assert f"--motion-prior {tmp_path / 'no.pt'}: no such weights file" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from mocon.cli.app import CAMERA_HELP, app
+from mocon.cli.fit_cmd import MotionPrior, checked_motion_prior
 from mocon.cli.where import Ray, Workers, where
 from mocon.errors import MoconError
 from mocon.pipeline.batch import BatchResult
@@ -59,6 +60,7 @@ def capture(
     fps: Annotated[float | None, typer.Option(help="Frame rate of inputs that carry none.")] = None,
     max_frames: Annotated[int | None, typer.Option(help="Use only the first frames.")] = None,
     smpl_path: Annotated[str | None, typer.Option(help="SMPL model files for SMPL motions.")] = None,
+    motion_prior: MotionPrior = None,
     sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, sim: Sim = "mujoco", no_render: NoRender = False,
     quiet: Quiet = False, verbose: Verbose = False, workers: Workers = None, ray: Ray = None,
@@ -67,10 +69,11 @@ def capture(
     from mocon.pipeline.batch import capture_batch, is_batch
     from mocon.pipeline.capture import capture as run
 
+    fit_prior = None if motion_prior is None else checked_motion_prior(motion_prior)
     opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
                           threads=threads, sim=sim, camera=camera, fps=fps, max_frames=max_frames,
-                          smpl_path=smpl_path, render=not no_render, progress=not quiet,
-                          verbose=verbose)  # fmt: skip
+                          smpl_path=smpl_path, motion_prior=fit_prior, render=not no_render,
+                          progress=not quiet, verbose=verbose)  # fmt: skip
     if is_batch(sources):
         _report_batch(capture_batch(sources, out, opts, where(workers, ray, threads)))
     else:

@@ -39,6 +39,18 @@ def _parse_stairs(text: str):
         raise MoconError(f"--stairs wants HEIGHT,DEPTH,COUNT (e.g. 0.15,0.3,4), got {text!r}") from None
 
 
+MotionPrior = Annotated[str | None, typer.Option(
+    help="The fit's motion prior: weights .pt, 'default' (shipped) or 'none' (pose-space prior)."
+)]  # fmt: skip
+
+
+def checked_motion_prior(spec: str) -> str:
+    """``--motion-prior``'s value, checked: 'none', 'default' or an existing weights file."""
+    if spec.lower() not in ("none", "default") and not Path(spec).is_file():
+        raise MoconError(f"--motion-prior {spec}: no such weights file (or 'none', 'default')")
+    return spec
+
+
 @app.command()
 def fit(
     keypoints: Annotated[Path, typer.Argument(help="kp.json, AlphaPose/OpenPose/COCO JSON or .npy/.npz")],
@@ -55,9 +67,7 @@ def fit(
     iterations_scale: Annotated[float, typer.Option(help="Multiply every stage's iterations.")] = 1.0,
     sdf_resolution: Annotated[int | None, typer.Option(help="SDF grid points per axis (256).")] = None,
     body_model: Annotated[str, typer.Option(help="Body model id.")] = "free",
-    motion_prior: Annotated[
-        str | None, typer.Option(help="Motion-prior weights .pt, 'default' (shipped) or 'none'.")
-    ] = None,
+    motion_prior: MotionPrior = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Fit a reference motion (pose, global rotation/translation, one shape) to 2D keypoints."""
@@ -95,9 +105,7 @@ def fit(
         mesh = plane_mesh(ground)
     overrides: dict[str, Any] = {} if sdf_resolution is None else {"sdf_resolution": int(sdf_resolution)}
     if motion_prior is not None:
-        if motion_prior.lower() not in ("none", "default") and not Path(motion_prior).is_file():
-            raise MoconError(f"--motion-prior {motion_prior}: no such weights file (or 'none', 'default')")
-        overrides["motion_prior"] = motion_prior
+        overrides["motion_prior"] = checked_motion_prior(motion_prior)
     cfg = FitConfig.default(iterations_scale=iterations_scale, **overrides)
     res = run_fit(
         kp, cam, body, fps=fps or kp_fps, scene=mesh, config=cfg, progress=not quiet, num_frames=frames
