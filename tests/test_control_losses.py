@@ -12,6 +12,7 @@ from mocon.control.losses import (
     loss_slide,
     loss_terms,
     loss_tra,
+    pixels_per_metre,
     rotation_distance_sq,
     weights_from,
 )
@@ -105,6 +106,31 @@ def test_reprojection_confidence_weighted():
     np.testing.assert_allclose(loss_reproj(kp3, kp2, conf, cam), [12.5])
     with pytest.raises(MoconError, match="2D keypoints"):
         loss_reproj(kp3, kp2[:15], conf, cam)
+    # as a length at the person: 5 px at depth 2 with f = 100 (50 px/m) is 0.1 m
+    scale = pixels_per_metre(cam, kp3[0, 0])
+    assert scale == pytest.approx(50.0)
+    np.testing.assert_allclose(loss_reproj(kp3, kp2, conf, cam, scale), [0.5 * 0.1**2])
+    with pytest.raises(MoconError, match="pixels per metre"):
+        loss_reproj(kp3, kp2, conf, cam, 0.0)
+
+
+def test_reprojection_in_metres_does_not_depend_on_the_person_s_size_in_the_image():
+    """The same 3D error seen from 2 m and from 20 m: the pixel error is 10x smaller from afar, the
+    error at the person's scale the same."""
+    cam = Camera(K=[[1000, 0, 500], [0, 1000, 500], [0, 0, 1]], R=np.eye(3), t=[0, 0, 0], width=1000,
+                 height=1000)  # fmt: skip
+    out = []
+    for depth in (2.0, 20.0):
+        truth = np.zeros((17, 3))
+        truth[:, 0] = np.linspace(-0.3, 0.3, 17)
+        truth[:, 2] = depth
+        kp2 = cam.project(truth)
+        moved = truth + [0.05, 0.0, 0.0]  # 5 cm sideways
+        px = loss_reproj(moved[None], kp2, np.ones(17), cam)
+        m = loss_reproj(moved[None], kp2, np.ones(17), cam, pixels_per_metre(cam, truth[8]))
+        out.append((px[0], m[0]))
+    assert out[0][0] == pytest.approx(100.0 * out[1][0], rel=1e-6)  # px^2: 100x less from 10x as far
+    assert out[0][1] == pytest.approx(out[1][1], rel=1e-6) == pytest.approx(17 * 0.05**2)
 
 
 def test_weighted_sum_uses_config_weights():

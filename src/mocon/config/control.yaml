@@ -161,10 +161,19 @@ weights:
   # / 189: less drift for a worse pose; not kept. The sideways component alone, ((jdot^CoM -
   # jdot~^CoM) . u)^2 with u the reference's right-to-left hip direction, at 5: walk 32.6 mm, W-MPJPE
   # 85.7, e_S 9.6, 10 trials: the same trade.)
-  # sigma ||Pi(j) - p||^2, px^2 (only with 2D keypoints and a camera). make demo (uniform, N=1000,
-  # K=20): 1e-4 / 3e-4 / 1e-3: MPJPE 84.2 / 84.5 / 76.2 (fell at frame 35 of 39), e_S 14.4 / 12.9 /
-  # 14.8, e_fz 58.9 / 43.2 / 45.0 mm against the ground truth.
-  reproj: 0.0003
+  # sigma ||Pi(j) - p||^2 / s^2, m^2 (only with 2D keypoints and a camera): s = f / depth of the
+  # reference root, the image scale at the person in px/m (mocon.control.losses), so the weight holds
+  # for a person of any size in the image. It was 3e-4 per px^2 (tuned on make demo, its person at 333
+  # px/m: 3e-4 * 333^2 = 33 per m^2), which left a person 25 m from a street camera (vtest.avi, 48 px/m)
+  # with 1/48 of that pull. Per m^2 (33) against per px^2 (3e-4), 4 seeds each (mean MPJPE / PA-MPJPE /
+  # e_S / e_fz mm against the truth, skating): the walk 15 m from a camera 4 m up (98 px/m,
+  # experiments/far_camera_capture.py --seeds 0 1 2 3) 73.8 / 60.0 / 9.63 / 22.8, 0.96 -> 70.9 / 56.7 /
+  # 9.30 / 21.6, 0.96 (its fit 73.7 / 58.9 / 13.05 / 24.7: the physical motion now better on all four);
+  # make demo (the same weight there; seeds 0-7) 53.49 / 43.31 / 9.40 / 23.04, 0.94 -> 54.15 / 43.82 /
+  # 9.30 / 25.29, 0.97, within the seeds' spread. Earlier, in px^2 on make demo (uniform, N=1000, K=20): 1e-4 / 3e-4 / 1e-3:
+  # MPJPE 84.2 / 84.5 / 76.2 (fell at frame 35 of 39), e_S 14.4 / 12.9 / 14.8, e_fz 58.9 / 43.2 / 45.0
+  # mm against the ground truth.
+  reproj: 33.0
   # Ours (mocon.control.losses): the root orientation alone, rad^2 (uniform, N=200, K=10, 3 trials:
   # 0 / 5 / 20: walk 48 / 56 / 43 mm, run 103 / 94 / 82 mm: in tra_pose it is one rotation of 18 and
   # the run's trunk tilted 20-40 deg)

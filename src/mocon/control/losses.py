@@ -8,7 +8,7 @@ Terms (paper, Eqs. for L_tra, L_dyn, L_ban, L_reproj, L_sam):
     L_dyn    = ||qdot_t - qdot~_t||^2 + ||jdot_t - jdot~_t||^2                      (Eq. L_dyn)
     L_ban    = sum_m ||d^m_t - d~^m_t||^2 + ||jdot^CoM_t - jdot~^CoM_t||^2,
                d^m = (j^m - j^CoM)|_{z=0}                                           (Eq. L_ban)
-    L_reproj = sum_k sigma_k ||Pi(j_t)_k - p_{t,k}||^2                               (Eq. L_reproj)
+    L_reproj = sum_k sigma_k ||Pi(j_t)_k - p_{t,k}||^2 / s_t^2                       (Eq. L_reproj)
     L_root   = ||log(R_0^T R~_0)||^2, the root orientation alone                    (not in the paper)
     L_slide  = sum_{f planted} sum_{i in f} ||(j_i - j^0_i)|_xy||^2                  (not in the paper)
     L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root, L_slide)                 (Eq. L_sam)
@@ -26,7 +26,11 @@ apart (``tra_joints``, ``tra_root``): with the world term alone a character that
 by 5-10 cm (a slower gait, a weaker push-off) lowers the loss most by dragging its stance foot
 forward, and a run or kick that falls behind is lost. ``L_slide`` is ours too: how far a foot that
 the reference keeps planted (:func:`mocon.control.grounding.planted_feet`) slid over the frame,
-``j^0`` the joints of the start state.
+``j^0`` the joints of the start state. L_reproj is divided by ``s_t^2``, ``s_t = f / z_t`` the image
+scale at the person (pixels per metre at the reference root's depth ``z_t``): the keypoint error as a
+length at the person, so that its weight does not depend on how large the person is in the image (the
+paper's px^2 weighs a person 25 m from a street camera, 48 px/m, 48x less against the other terms than
+one 4.4 m from the demo's, 333 px/m).
 """
 
 from __future__ import annotations
@@ -38,7 +42,7 @@ import numpy as np
 
 from mocon.body.skeleton import ANKLES, END_EFFECTORS, FEET, NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
-from mocon.kinematic.camera import Camera
+from mocon.kinematic.camera import MIN_DEPTH, Camera
 
 NUM_ROT = 18  # root orientation + 17 movable joints
 FOOT_JOINTS = tuple(zip(ANKLES, FEET, strict=True))  # (ankle, toes) of the left and right foot
@@ -160,9 +164,14 @@ def loss_ban(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray]:
 
 
 def loss_reproj(
-    keypoints3d: np.ndarray, keypoints2d: np.ndarray, confidence: np.ndarray, camera: Camera
+    keypoints3d: np.ndarray,
+    keypoints2d: np.ndarray,
+    confidence: np.ndarray,
+    camera: Camera,
+    pixels_per_metre: float = 1.0,
 ) -> np.ndarray:
-    """Eq. L_reproj: sum_k sigma_k ||Pi(x_k) - p_k||^2 (C,) px^2.
+    """Eq. L_reproj: sum_k sigma_k ||Pi(x_k) - p_k||^2 / s^2 (C,): m^2 with ``s = pixels_per_metre``
+    the image scale at the person (:func:`pixels_per_metre`), px^2 with the default 1.
 
     keypoints3d (C, 17, 3) world, keypoints2d (17, 2) pixels, confidence (17,) (sigma; 0 = missing).
     Non-finite detections count as missing.
@@ -177,8 +186,17 @@ def loss_reproj(
     ok = np.isfinite(kp2).all(axis=1) & np.isfinite(conf)
     conf = np.where(ok, conf, 0.0)
     kp2 = np.where(ok[:, None], kp2, 0.0)
+    if not (np.isfinite(pixels_per_metre) and pixels_per_metre > 0):
+        raise MoconError(f"L_reproj: the image scale must be a positive number of pixels per metre, "
+                         f"got {pixels_per_metre}")  # fmt: skip
     uv = camera.project(keypoints3d)  # (C, 17, 2)
-    return np.sum(conf[None] * np.sum((uv - kp2[None]) ** 2, axis=-1), axis=1)
+    return np.sum(conf[None] * np.sum((uv - kp2[None]) ** 2, axis=-1), axis=1) / pixels_per_metre**2
+
+
+def pixels_per_metre(camera: Camera, points: np.ndarray) -> np.ndarray:
+    """(...,) the image scale ``s = sqrt(f_x f_y) / z`` (px/m) at (..., 3) world points of depth ``z``."""
+    focal = float(np.sqrt(camera.K[0, 0] * camera.K[1, 1]))
+    return focal / np.maximum(camera.depth(points), MIN_DEPTH)
 
 
 def loss_slide(joints: np.ndarray, start: np.ndarray, planted: np.ndarray) -> np.ndarray:
@@ -216,8 +234,10 @@ def loss_terms(
     camera: Camera | None = None,
     start: np.ndarray | None = None,
     planted: np.ndarray | None = None,
+    scale: float = 1.0,
 ) -> dict[str, np.ndarray]:
-    """All unweighted terms of L_sam, each (C,). ``reproj`` is zero without keypoints and camera."""
+    """All unweighted terms of L_sam, each (C,). ``reproj`` is zero without keypoints and camera; ``scale``
+    is its image scale at the person (px/m, :func:`pixels_per_metre`)."""
     _check(sim, ref)
     terms: dict[str, np.ndarray] = {}
     terms["tra_pose"], terms["tra_joints"], terms["tra_root"] = loss_tra(sim, ref)
@@ -232,7 +252,7 @@ def loss_terms(
         if sim.keypoints is None:
             raise MoconError("L_reproj needs the candidates' 3D keypoints")
         conf = np.ones(NUM_KEYPOINTS) if confidence is None else confidence
-        terms["reproj"] = loss_reproj(sim.keypoints, keypoints2d, conf, camera)
+        terms["reproj"] = loss_reproj(sim.keypoints, keypoints2d, conf, camera, scale)
     else:
         terms["reproj"] = np.zeros(sim.num)
     return terms

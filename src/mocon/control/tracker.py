@@ -45,7 +45,15 @@ from mocon.control.grounding import (
     planted_feet,
     support_offsets,
 )
-from mocon.control.losses import FOOT_JOINTS, TERMS, Features, loss_sam, loss_terms, weights_from
+from mocon.control.losses import (
+    FOOT_JOINTS,
+    TERMS,
+    Features,
+    loss_sam,
+    loss_terms,
+    pixels_per_metre,
+    weights_from,
+)
 from mocon.control.samplers import ReferenceFrame, Sampler
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
@@ -358,6 +366,9 @@ class Tracker:
             feet = self.ref_feat.joints[:, np.array(FOOT_JOINTS)]  # (T, 2, 2, 3)
             self.planted = planted_feet(lows, feet, s.sampling_hz, s.planted_max_height, s.planted_max_speed)
         self.num_frames = self.ref.num_frames
+        # L_reproj's image scale per frame: at the reference root
+        self.px_per_m = (pixels_per_metre(self.camera, self.ref_feat.joints[:, 0]) if self.camera is not None
+                         else np.ones(self.num_frames))  # fmt: skip
         window = max(1, int(round(s.initial_com_window * s.sampling_hz)))
         self.initial_state = initial_state(self.ref_states[0], self.ref_feat.com_vel, window)
 
@@ -386,7 +397,9 @@ class Tracker:
         kp2 = conf = None
         if self.kp is not None:
             kp2, conf = self.kp.xy[t], self.kp.conf[t]
-        terms = loss_terms(roll.features, ref, kp2, conf, self.camera, start, self.planted[t])
+        terms = loss_terms(
+            roll.features, ref, kp2, conf, self.camera, start, self.planted[t], float(self.px_per_m[t])
+        )
         loss = loss_sam(terms, s.weights)
         f = roll.features
         root_ok = f.joints[:, 0, 2] >= s.root_height_ratio * ref.joints[0, 2]
