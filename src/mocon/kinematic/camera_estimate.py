@@ -357,9 +357,9 @@ def estimate_camera(
                              math.radians(bd["roll_deg"][1]), math.log(bd["height_m"][1])],
                             np.full(4 * T, np.inf)])  # fmt: skip
 
-    def solve(fixed: dict[int, float]) -> tuple[np.ndarray, np.ndarray]:
-        """The least squares with the camera parameters ``fixed`` (index -> value) held: the parameters
-        and the posterior std of each camera parameter (0 where held)."""
+    def solve(fixed: dict[int, float]) -> tuple[np.ndarray, Any]:
+        """The least squares with the camera parameters ``fixed`` (index -> value) held: all parameters
+        and the Jacobian of the residuals in the free ones at the solution."""
         free = np.array([i not in fixed for i in range(NUM_CAMERA_PARAMS)] + [True] * (4 * T))
         full = np.zeros(len(free))
         for i, v in fixed.items():
@@ -379,14 +379,12 @@ def estimate_camera(
                 best = sol
         assert best is not None
         full[free] = best.x
-        H = np.asarray((best.jac.T @ best.jac).todense())
-        k = int(free[:NUM_CAMERA_PARAMS].sum())
-        std = np.zeros(NUM_CAMERA_PARAMS)
-        std[free[:NUM_CAMERA_PARAMS]] = np.sqrt(np.diag(np.linalg.solve(H, np.eye(len(H))[:, :k])[:k]))
-        return full.copy(), std
+        return full.copy(), best.jac
 
     # Hold the parameters that the keypoints do not determine at their prior means, solve for the rest.
-    p, std = solve({})
+    p, jac = solve({})
+    H = np.asarray((jac.T @ jac).todense())  # all free: the camera parameters come first
+    std = np.sqrt(np.diag(np.linalg.solve(H, np.eye(len(H))[:, :NUM_CAMERA_PARAMS])[:NUM_CAMERA_PARAMS]))
     std_in_cfg_units = std / np.array([1.0, math.pi / 180.0, math.pi / 180.0, 1.0])  # log, deg, deg, log
     limit = np.array([cfg.max_posterior_std[name] for name in MAX_STD_FIELDS])
     held = np.flatnonzero(std_in_cfg_units > limit)
@@ -395,20 +393,22 @@ def estimate_camera(
         p, _ = solve(fixed)
 
     speed_used = None
-    if 3 in fixed and fps:
+    h_index = PARAM_NAMES.index("height")
+    if h_index in fixed and fps:
         # the held height from the walking speed (module docstring): profile over heights
         ws = cfg.walking_speed
         times = frames / float(fps)
         lo, hi, n = float(ws["heights"][0]), float(ws["heights"][1]), int(ws["heights"][2])
         grid = np.geomspace(max(lo, bd["height_m"][0]), min(hi, bd["height_m"][1]), n)
-        profile = [solve(fixed | {3: math.log(h)})[0] for h in grid]
+        profile = [solve(fixed | {h_index: math.log(h)})[0] for h in grid]
         # the data's chi^2 (level residuals and body offsets, not the camera priors) along the profile
         chi2 = np.array([float(np.sum(residuals(q)[:-NUM_CAMERA_PARAMS] ** 2)) for q in profile])
-        speed = np.array([walking_speed(np.stack([q[4:4 + T], q[4 + T:4 + 2 * T]], axis=1), times,
-                                        float(ws["window_s"])) for q in profile])  # fmt: skip
+        window = float(ws["window_s"])  # the ground points x_t, y_t of each solution
+        speed = np.array([walking_speed(q[NUM_CAMERA_PARAMS:].reshape(4, T)[:2].T, times, window)
+                          for q in profile])  # fmt: skip
         h_walk = _height_at_speed(grid, chi2, speed, ws)
         if h_walk is not None:
-            p, _ = solve(fixed | {3: math.log(h_walk)})
+            p, _ = solve(fixed | {h_index: math.log(h_walk)})
             speed_used = float(ws["speed_mps"])
     err = np.linalg.norm(project(p) - pix, axis=-1)[ok]
     f, pitch, roll, h = math.exp(p[0]), p[1], p[2], math.exp(p[3])
