@@ -35,6 +35,24 @@ def test_smoothing_along_a_direction_filters_only_that_component():
         m.smoothed_along(np.array([0.0, 2.0, 0.0]), 0.1)
 
 
+def test_smoothing_keeps_a_steady_motion_up_to_its_ends():
+    """A walk at 1.2 m/s turning its joints at a steady rate, low-passed: the first and last frames stay
+    where they were and keep their speed (padded by point reflection; padding with the end frames moved
+    the first frame 16 mm forward and cut its speed by 28% on make demo's fit), and a jitter is filtered."""
+    t = np.arange(40) / 30.0
+    m = _motion(t=40)
+    m.trans = np.stack([1.2 * t, np.zeros(40), np.full(40, 0.9)], axis=1)
+    m.poses = np.zeros((40, 24, 3))
+    m.poses[:, 4, 0] = 0.2 + 0.5 * t  # a knee bending at 0.5 rad/s
+    out = m.smoothed(1.0 / 30.0)
+    np.testing.assert_allclose(out.trans, m.trans, atol=1e-9)
+    np.testing.assert_allclose(out.poses[:, 4, 0], m.poses[:, 4, 0], atol=1e-3)
+    jitter = m.trans.copy()
+    jitter[:, 1] = 0.02 * (-1.0) ** np.arange(40)
+    smooth = Motion(m.poses, jitter, m.shape, m.fps).smoothed(1.0 / 30.0).trans[:, 1]
+    assert np.abs(smooth).max() < 0.5 * 0.02
+
+
 def test_npz_round_trip_uses_amass_keys(tmp_path):
     m = _motion()
     path = tmp_path / "m.npz"

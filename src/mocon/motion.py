@@ -28,6 +28,28 @@ def _check_sigma(sigma: float) -> None:
         raise MoconError(f"smoothing sigma must be a number of seconds >= 0, got {sigma}")
 
 
+def low_pass(x: np.ndarray, frames: float) -> np.ndarray:
+    """``x`` (T, ...) filtered along time by a Gaussian of ``frames`` standard deviation (zero phase).
+
+    Each end is padded with the least-squares line through its first (last) ``P + 1`` samples, ``P`` the
+    filter's reach: a linear trend passes unchanged up to the ends, where padding with the end values
+    bends it, and an end sample's own noise is still averaged away (which point reflection about it
+    would keep)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    n = len(x)
+    pad = int(4.0 * frames + 0.5)  # gaussian_filter1d's reach (truncate 4)
+    flat = x.reshape(n, -1)
+    w = min(n, max(pad + 1, 2))
+    t = np.arange(w, dtype=np.float64)
+    head = np.polyfit(t, flat[:w], 1)  # (2, D): slope, intercept
+    tail = np.polyfit(t, flat[n - w :], 1)
+    before = np.arange(-pad, 0, dtype=np.float64)[:, None] * head[0] + head[1]
+    after = (w - 1 + np.arange(1, pad + 1, dtype=np.float64))[:, None] * tail[0] + tail[1]
+    padded = np.concatenate([before, flat, after])
+    return gaussian_filter1d(padded, frames, axis=0, mode="nearest")[pad : pad + n].reshape(x.shape)
+
+
 @dataclass
 class Motion:
     poses: np.ndarray  # (T, 24, 3) axis-angle
@@ -112,19 +134,20 @@ class Motion:
 
         Translation is filtered per axis; each joint's rotation as its unit quaternion (signs made
         continuous, filtered per component, renormalised), which for the small angles within a window is
-        the rotation mean. The ends are padded with the end frames. ``sigma = 0`` returns ``self``.
+        the rotation mean. The ends are padded by the line through the end frames (:func:`low_pass`), so
+        that a motion keeps its speed up to its first and last frame: padded with the end frames, make
+        demo's fitted walk (sigma one frame) started 16 mm ahead at 28% less speed, and the character
+        that tracked it started too slow and fell behind. ``sigma = 0`` returns ``self``.
         """
         _check_sigma(sigma)
         if sigma == 0 or self.num_frames < 3:
             return self
-        from scipy.ndimage import gaussian_filter1d
-
         s = sigma * self.fps  # frames
-        trans = gaussian_filter1d(self.trans, s, axis=0, mode="nearest")
+        trans = low_pass(self.trans, s)
         q = Rotation.from_rotvec(self.poses.reshape(-1, 3)).as_quat().reshape(self.num_frames, NUM_JOINTS, 4)
         flip = np.cumprod(np.where(np.sum(q[1:] * q[:-1], axis=-1) < 0, -1.0, 1.0), axis=0)
         q[1:] *= flip[..., None]
-        q = gaussian_filter1d(q, s, axis=0, mode="nearest")
+        q = low_pass(q, s)
         q /= np.linalg.norm(q, axis=-1, keepdims=True)
         poses = Rotation.from_quat(q.reshape(-1, 4)).as_rotvec().reshape(self.poses.shape)
         return replace(self, poses=poses, trans=trans)
