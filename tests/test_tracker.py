@@ -405,3 +405,32 @@ def test_lookahead_ranks_a_state_about_to_drift_away_behind_a_steady_one(dyn):
     assert picks[0].tolist() == [1] and picks[6].tolist() == [0]
     with pytest.raises(MoconError, match="lookahead.per_saved"):
         TrackSettings.from_config(lookahead_per_saved=0)
+
+
+def test_a_fitted_reference_is_tracked_with_the_fitted_weights_and_box():
+    """control.yaml's `fitted` section: a reference fitted from keypoints gets its L_sam weights and its
+    uniform box (drawn corrections no wider than the fitted scale of the widths), a given reference
+    the plain ones; a key the section cannot replace is named."""
+    from mocon.control.samplers import ReferenceFrame, sampling_widths
+
+    c = config.load("control")
+    over = c["fitted"]
+    for name, w in over["weights"].items():
+        assert TrackSettings.from_config(fitted=True).weights[name] == w != c["weights"][name]
+        assert TrackSettings.from_config().weights[name] == c["weights"][name]
+    ref = ReferenceFrame(index=1, pose=np.zeros(51), state=np.zeros(114), previous=None)
+    rng = np.random.default_rng(0)
+    spread = {}
+    for fitted in (True, False):
+        draws = make_sampler("uniform", fitted=fitted).propose(np.zeros((4, 114)), ref, 500, rng)
+        spread[fitted] = np.abs(draws).reshape(-1, 51).max(axis=0)
+    widths = sampling_widths()
+    scale = over["samplers"]["uniform"]["scale"]
+    assert np.all(spread[True] <= scale * widths + 1e-12)
+    assert spread[False].sum() > 1.3 * spread[True].sum()  # the plain box, clipped to the bounds
+    try:
+        config.use_overlay({"control": {"fitted": {"weights": {"no_such_term": 1.0}}}})
+        with pytest.raises(MoconError, match="no_such_term"):
+            TrackSettings.from_config(fitted=True)
+    finally:
+        config.use_overlay(None)

@@ -100,7 +100,7 @@ def track(
 
         smp = PriorSampler(prior)
     else:
-        smp = make_sampler(sampler)
+        smp = make_sampler(sampler, fitted=fitted)
     body = load_body_model(motion.body_model if motion.body_model in ("free", "smpl") else "free", smpl_path)
     shape = motion.shape if motion.shape.size == body.num_betas else None
 

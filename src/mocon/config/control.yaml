@@ -95,6 +95,29 @@ smooth_fitted_reference: 0.033
 # 9.23 / 29.1, 0.94 (51.8-57.2). Padded by the end frames instead of about the trend (seeds 0-7): 0.1
 # (seeds 0-3) 54.4 / 42.7 / 9.46 / 27.1; 0.2 54.8 / 42.3 / 10.13 / 26.7; 0.4 54.2 / 42.4 / 9.46 / 29.9.
 smooth_fitted_depth: 0.4
+# A reference fitted from 2D keypoints (tracked with L_reproj: `mocon capture`, `mocon track --fitted`,
+# the evaluation's fitted references) is tracked with these in place of `weights` and `samplers` below:
+# a joint-velocity term 10x stronger and the uniform box at half its widths. make demo (`mocon demo
+# --trials 1 --seed S`, S = 0-7, means; MPJPE / PA-MPJPE / e_S / e_fz mm against the truth, foot
+# skating; fit 50.82 / 41.61 / 8.69 / 25.26, 1.00; 8 of 8 tracked in every row):
+#   weights and box as below                    54.15 / 43.82 / 9.30 / 25.29, 0.97 (per seed 49.5-60.4)
+#   uniform scale 0.5                           53.95 / 41.42 / 8.80 / 22.05, 0.87
+#   dyn_joints 0.1                              51.76 / 42.09 / 7.78 / 28.63, 0.93
+#   both (these)                                51.53 / 39.93 / 6.51 / 23.23, 0.86 (46.3-61.8); the trial
+#     of least mean L_sam of 2 (make demo's 2 trials): 49.13 expected over the 28 pairs (correlation of
+#     a trial's mean L_sam with its MPJPE 0.87)
+#   both, with condim 3 (character.yaml)        50.01 / 40.95 / 8.72 / 15.67, 0.94 (condim 3 with the
+#     half box: the clean punch falls, 0/2 at frame 20 of 65; see character.yaml's condim)
+# (the first row with the end-frame padding of Motion.smoothed, the scale-0.5 row with point
+# reflection, the others with the line padding of today.) Not for a clean clip (bench/fidelity.py,
+# uniform, N=1000, K=20, 2 trials, both: walk 20.3 -> 28.9 mm, e_S 7.48 -> 5.78, skating 0.91 -> 0.73;
+# run 2/2 50.1 mm -> 0/2, 14 of 25 frames): without keypoints the search needs the whole box.
+fitted:
+  weights:
+    dyn_joints: 0.1
+  samplers:
+    uniform:
+      scale: 0.5
 # The character starts in the reference's first state (supplement "Sampling details"), its velocities
 # finite differences of the reference, with the root's horizontal velocity offset so that the CoM moves
 # at the reference CoM's mean velocity over the first initial_com_window seconds

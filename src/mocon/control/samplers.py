@@ -307,9 +307,24 @@ def default_sampler() -> str:
     return str(config.load("control")["default_sampler"])
 
 
-def make_sampler(name: str, overrides: dict[str, Any] | None = None) -> Sampler:
-    """A sampler by name with its settings from ``config/control.yaml`` (``samplers.<name>``)."""
-    cfg = dict(config.load("control")["samplers"].get(name, {}))
+def fitted_overrides(c: dict[str, Any], section: str, base: dict[str, Any]) -> dict[str, Any]:
+    """``control.yaml``'s ``fitted.<section>``: the settings a reference fitted from 2D keypoints is
+    tracked with in place of ``base`` (each key must be one of ``base``'s)."""
+    out = dict((c.get("fitted") or {}).get(section) or {})
+    unknown = sorted(set(out) - set(base))
+    if unknown:
+        raise MoconError(f"control config: 'fitted.{section}' has unknown keys {unknown}; "
+                         f"expected some of {sorted(base)}")  # fmt: skip
+    return out
+
+
+def make_sampler(name: str, overrides: dict[str, Any] | None = None, fitted: bool = False) -> Sampler:
+    """A sampler by name with its settings from ``config/control.yaml`` (``samplers.<name>``; with
+    ``fitted``, for a reference fitted from 2D keypoints, ``fitted.samplers.<name>`` in their place)."""
+    c = config.load("control")
+    cfg = dict(c["samplers"].get(name, {}))
+    if fitted:
+        cfg.update(fitted_overrides(c, "samplers", c["samplers"]).get(name, {}))
     cfg.update(overrides or {})
     if name == "uniform":
         return UniformSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))

@@ -54,7 +54,7 @@ from mocon.control.losses import (
     pixels_per_metre,
     weights_from,
 )
-from mocon.control.samplers import ReferenceFrame, Sampler
+from mocon.control.samplers import ReferenceFrame, Sampler, fitted_overrides
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.formats.keypoints import KeypointTrack, read_keypoints
@@ -149,13 +149,17 @@ class TrackSettings:
         """Settings from ``config/control.yaml`` with ``overrides``; ``fitted``: the reference was fitted
         to 2D keypoints (``mocon capture``, the evaluation's fitted references), so it is low-passed by
         ``smooth_fitted_reference`` instead of ``smooth_reference`` (a fit jitters), and its root along the
-        camera's ground axis by ``smooth_fitted_depth`` (the monocular depth jitters most)."""
+        camera's ground axis by ``smooth_fitted_depth`` (the monocular depth jitters most), and its
+        L_sam weights are those of ``weights`` with ``fitted.weights`` in their place."""
         c = config.load("control")
+        weights = dict(c["weights"])
+        if fitted:
+            weights.update(fitted_overrides(c, "weights", c["weights"]))
         s = cls(
             num_samples=int(c["num_samples"]),
             num_saved=int(c["num_saved"]),
             max_resampling=int(c["max_resampling"]),
-            weights=weights_from(c["weights"]),
+            weights=weights_from(weights),
             root_height_ratio=float(c["fall"]["root_height_ratio"]),
             head_height_ratio=float(c["fall"]["head_height_ratio"]),
             max_joint_error=float(c["fall"]["max_joint_error"]),

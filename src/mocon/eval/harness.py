@@ -210,7 +210,7 @@ def _sampler(method: Method, opts: EvalOptions):
         return PriorSampler(kl_weights(opts)[0] if method.prior == "kl" else opts.prior)
     from mocon.control.samplers import make_sampler
 
-    return make_sampler(method.sampler)
+    return make_sampler(method.sampler, fitted=method.reference != "gt")
 
 
 def _track(case: EvalCase, method: Method, reference: Motion, directory: Path, size: Size, opts: EvalOptions):
@@ -223,7 +223,8 @@ def _track(case: EvalCase, method: Method, reference: Motion, directory: Path, s
     n = min(reference.num_frames, seq.num_frames)
     reference = reference.slice(0, n)
     kp = Keypoints2D(seq.keypoints[:n, :, :2], seq.keypoints[:n, :, 2])
-    # a fitted reference is low-passed as `mocon capture` does it; the ground truth is tracked as given
+    # a fitted reference is low-passed and tracked with the `fitted` settings as `mocon capture` does
+    # it; the ground truth is tracked as given
     settings = TrackSettings.from_config(fitted=method.reference != "gt", num_samples=size.num_samples,
                                          num_saved=size.num_saved)  # fmt: skip
     if not method.reproj:

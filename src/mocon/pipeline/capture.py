@@ -157,14 +157,14 @@ def make_reference(
     return motion, track, camera, video
 
 
-def _sampler(opts: CaptureOptions):
+def _sampler(opts: CaptureOptions, fitted: bool):
     if opts.sampler == "prior":
         from mocon.prior.sampler import PriorSampler
 
         return PriorSampler(opts.prior)
     from mocon.control.samplers import make_sampler
 
-    return make_sampler(opts.sampler)
+    return make_sampler(opts.sampler, fitted=fitted)
 
 
 def joints_of(motion: Motion, body: BodyModel) -> np.ndarray:
@@ -201,7 +201,8 @@ def capture(
         n = min(reference.num_frames, track.num_frames)
         reference = reference.slice(0, n)
         kp = Keypoints2D(track.keypoints[:n, :, :2], track.keypoints[:n, :, 2])
-    # a reference fitted from 2D keypoints jitters: it is low-passed before tracking (control.yaml)
+    # a reference fitted from 2D keypoints jitters: it is low-passed before tracking, and tracked with
+    # control.yaml's `fitted` settings
     settings = TrackSettings.from_config(fitted=track is not None, num_samples=opts.num_samples,
                                          num_saved=opts.num_saved)  # fmt: skip
     meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
@@ -210,7 +211,7 @@ def capture(
     dyn = SimDynamics.create(body, reference.shape, nthread=opts.threads, keypoints=kp is not None,
                                 sim=opts.sim)  # fmt: skip
     try:
-        tracker = Tracker(dyn, _sampler(opts), settings, camera=camera)
+        tracker = Tracker(dyn, _sampler(opts, fitted=track is not None), settings, camera=camera)
         result = run_tracking(tracker, reference, kp, out / "checkpoint", meta, opts.trials, opts.seed,
                               progress=opts.progress)  # fmt: skip
     finally:
