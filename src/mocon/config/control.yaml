@@ -108,10 +108,11 @@ smooth_fitted_depth: 0.4
 #     a trial's mean L_sam with its MPJPE 0.87)
 #   both, with condim 3 (character.yaml)        50.01 / 40.95 / 8.72 / 15.67, 0.94 (condim 3 with the
 #     half box: the clean punch falls, 0/2 at frame 20 of 65; see character.yaml's condim)
-# (the first row with the end-frame padding of Motion.smoothed, the scale-0.5 row with point
-# reflection, the others with the line padding of today.) Not for a clean clip (bench/fidelity.py,
-# uniform, N=1000, K=20, 2 trials, both: walk 20.3 -> 28.9 mm, e_S 7.48 -> 5.78, skating 0.91 -> 0.73;
-# run 2/2 50.1 mm -> 0/2, 14 of 25 frames): without keypoints the search needs the whole box.
+# (Motion.smoothed's end padding: the first row by the end frames, the scale-0.5 row by point
+# reflection, the others by the line through the end frames, as now.) Not for a clean clip
+# (bench/fidelity.py, uniform, N=1000, K=20, 2 trials, both: walk 20.3 -> 28.9 mm, e_S 7.48 -> 5.78,
+# skating 0.91 -> 0.73; run 2/2 50.1 mm -> 0/2, 14 of 25 frames): without keypoints the search needs
+# the whole box.
 fitted:
   weights:
     dyn_joints: 0.1
