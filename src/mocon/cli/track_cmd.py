@@ -6,7 +6,8 @@ success rate). Resumable: the beam of the running trial is checkpointed atomical
 (``config/control.yaml`` ``checkpoint_every``) under ``OUT/checkpoint/``, finished trials too; a rerun
 with the same arguments continues where the last one stopped. A reference fitted to 2D keypoints
 (``mocon fit``; assumed when ``--keypoints`` is given, ``--fitted/--as-given`` decide) is low-passed by
-``smooth_fitted_reference`` before tracking, as ``mocon capture`` does (a fit jitters).
+``smooth_fitted_reference`` before tracking and tracked with ``control.yaml``'s ``fitted`` weights and
+sampler settings, as ``mocon capture`` does (a fit jitters).
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ def track(
     fitted: Annotated[
         bool | None,
         typer.Option("--fitted/--as-given", help="The reference was fitted to 2D keypoints (mocon fit): "
-                     "low-pass it by control.yaml's smooth_fitted_reference, as mocon capture does; "
+                     "low-pass it by control.yaml's smooth_fitted_reference and track it with its "
+                     "fitted settings, as mocon capture does; "
                      "default: --fitted with --keypoints, else --as-given."),
     ] = None,
 ) -> None:
