@@ -23,13 +23,15 @@ OVERLAY_ENV = "MOCON_CONFIG"
 _given: dict[str, Any] | None = None  # an overlay handed over by use_overlay; None: read MOCON_CONFIG
 
 
-def _merge(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
+def merged(base: dict[str, Any], over: dict[str, Any], where: str) -> dict[str, Any]:
+    """``over`` merged over ``base``, nested mappings key by key; a key ``base`` lacks is an error
+    naming ``where``."""
     out = dict(base)
     for key, value in over.items():
         if key not in base:
             raise MoconError(f"{where}: unknown key {key!r} (known: {', '.join(map(str, base))})")
         if isinstance(base[key], dict) and isinstance(value, dict):
-            out[key] = _merge(base[key], value, f"{where}.{key}")
+            out[key] = merged(base[key], value, f"{where}.{key}")
         else:
             out[key] = value
     return out
@@ -80,5 +82,5 @@ def load(name: str) -> dict[str, Any]:
     if unknown:
         raise MoconError(f"{OVERLAY_ENV}: unknown config name(s) {', '.join(sorted(unknown))}")
     if name in over:
-        data = _merge(data, over[name], f"{OVERLAY_ENV} {name}")
+        data = merged(data, over[name], f"{OVERLAY_ENV} {name}")
     return data

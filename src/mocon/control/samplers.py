@@ -307,24 +307,18 @@ def default_sampler() -> str:
     return str(config.load("control")["default_sampler"])
 
 
-def fitted_overrides(c: dict[str, Any], section: str, base: dict[str, Any]) -> dict[str, Any]:
-    """``control.yaml``'s ``fitted.<section>``: the settings a reference fitted from 2D keypoints is
-    tracked with in place of ``base`` (each key must be one of ``base``'s)."""
-    out = dict((c.get("fitted") or {}).get(section) or {})
-    unknown = sorted(set(out) - set(base))
-    if unknown:
-        raise MoconError(f"control config: 'fitted.{section}' has unknown keys {unknown}; "
-                         f"expected some of {sorted(base)}")  # fmt: skip
-    return out
+def fitted_config(c: dict[str, Any], section: str) -> dict[str, Any]:
+    """``control.yaml``'s ``section`` (``weights`` or ``samplers``) for a reference fitted from 2D
+    keypoints: ``fitted.<section>`` merged over it (:func:`mocon.config.merged`: a key it lacks is named)."""
+    over = (c.get("fitted") or {}).get(section) or {}
+    return config.merged(c[section], over, f"control config: fitted.{section}")
 
 
 def make_sampler(name: str, overrides: dict[str, Any] | None = None, fitted: bool = False) -> Sampler:
     """A sampler by name with its settings from ``config/control.yaml`` (``samplers.<name>``; with
     ``fitted``, for a reference fitted from 2D keypoints, ``fitted.samplers.<name>`` in their place)."""
     c = config.load("control")
-    cfg = dict(c["samplers"].get(name, {}))
-    if fitted:
-        cfg.update(fitted_overrides(c, "samplers", c["samplers"]).get(name, {}))
+    cfg = dict((fitted_config(c, "samplers") if fitted else c["samplers"]).get(name, {}))
     cfg.update(overrides or {})
     if name == "uniform":
         return UniformSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))

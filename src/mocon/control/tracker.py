@@ -54,7 +54,7 @@ from mocon.control.losses import (
     pixels_per_metre,
     weights_from,
 )
-from mocon.control.samplers import ReferenceFrame, Sampler, fitted_overrides
+from mocon.control.samplers import ReferenceFrame, Sampler, fitted_config
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.formats.keypoints import KeypointTrack, read_keypoints
@@ -152,9 +152,7 @@ class TrackSettings:
         camera's ground axis by ``smooth_fitted_depth`` (the monocular depth jitters most), and its
         L_sam weights are those of ``weights`` with ``fitted.weights`` in their place."""
         c = config.load("control")
-        weights = dict(c["weights"])
-        if fitted:
-            weights.update(fitted_overrides(c, "weights", c["weights"]))
+        weights = fitted_config(c, "weights") if fitted else c["weights"]
         s = cls(
             num_samples=int(c["num_samples"]),
             num_saved=int(c["num_saved"]),
