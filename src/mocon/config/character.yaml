@@ -135,6 +135,14 @@ mujoco:
   # where 0/2): condim 6 (rolling 0.3) 22.7 mm / 2/2 59.6 / 32 of 54 / 37 of 47 / 2/2 29.3 mm; condim 3
   # 19.8 / 2/2 44.6 / 43 / 28 / 0/2 (40 of 65); condim 6 with rolling 0.03 22.8 / 2/2 48.4 / 42 / 30 /
   # 2/2 29.9: no setting wins on every clip, and foot skating stayed 0.82-0.95 in all three.
+  # PyBullet's rolling friction is a separate limit (btMultiBodyConstraintSolver: two torsional rows
+  # per contact point, |tau| <= 0.3 m x that point's normal impulse, outside the lateral friction).
+  # Realised in MuJoCo by a second, rolling-only contact per foot (condim 3 feet at 2 x 0.9 - 0.3
+  # sliding plus an explicit condim-6 pair of a collision-less copy of the box, sliding 0.3, rolling
+  # 2 x 0.3; the solver splits the normal force about evenly): walk 25.8 mm (W-MPJPE 47.7), run 2/2
+  # 59.9 mm, jump 0/2 (30 of 54 frames), uniform, N=1000, K=20, 2 trials; make demo's ground truth
+  # tracked 26.8 / 31.8 mm (seeds 0 / 1) against 29.8 / 32.5 here and 20.1 / 20.8 with condim 3. The
+  # resistance to the heel-to-toe roll, not the shared cone, is what slows the stance: not kept.
   condim: 6
   # Friction: elliptic cone, impratio > 1 (MuJoCo's advice against soft-contact slip). Walk, uniform,
   # N=200, K=10, 3 trials (bench/fidelity.py): pyramidal / 1: MPJPE 88.6 mm, 2/3; elliptic / 10: 48.0,
