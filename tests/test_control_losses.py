@@ -12,7 +12,6 @@ from mocon.control.losses import (
     loss_slide,
     loss_terms,
     loss_tra,
-    pixels_per_metre,
     rotation_distance_sq,
     weights_from,
 )
@@ -107,7 +106,7 @@ def test_reprojection_confidence_weighted():
     with pytest.raises(MoconError, match="2D keypoints"):
         loss_reproj(kp3, kp2[:15], conf, cam)
     # as a length at the person: 5 px at depth 2 with f = 100 (50 px/m) is 0.1 m
-    scale = pixels_per_metre(cam, kp3[0, 0])
+    scale = cam.pixels_per_metre(kp3[0, 0])
     assert scale == pytest.approx(50.0)
     np.testing.assert_allclose(loss_reproj(kp3, kp2, conf, cam, scale), [0.5 * 0.1**2])
     with pytest.raises(MoconError, match="pixels per metre"):
@@ -127,7 +126,7 @@ def test_reprojection_in_metres_does_not_depend_on_the_person_s_size_in_the_imag
         kp2 = cam.project(truth)
         moved = truth + [0.05, 0.0, 0.0]  # 5 cm sideways
         px = loss_reproj(moved[None], kp2, np.ones(17), cam)
-        m = loss_reproj(moved[None], kp2, np.ones(17), cam, pixels_per_metre(cam, truth[8]))
+        m = loss_reproj(moved[None], kp2, np.ones(17), cam, cam.pixels_per_metre(truth[8]))
         out.append((px[0], m[0]))
     assert out[0][0] == pytest.approx(100.0 * out[1][0], rel=1e-6)  # px^2: 100x less from 10x as far
     assert out[0][1] == pytest.approx(out[1][1], rel=1e-6) == pytest.approx(17 * 0.05**2)

@@ -108,8 +108,8 @@ def test_no_foot_ends_below_the_floor_on_a_jump(body):
     """The crouch and take-off of DeepMimic's jump seen by a virtual camera (2 px noise): without the
     penetration term the fit sinks the feet into the floor (the depth of a monocular view trades against
     height; the motion model pitches a planted foot ~18 deg heel-down, so the foot boxes' bottom corners
-    go 8.4 cm under, the sole points 2 cm); with it, in stages 1-4 and the floor stage, no foot point
-    (sole points and box corners) ends more than 1 cm under the surface (2.8 mm; the corners 3.2 cm
+    go 7.7 cm under, the sole points 8.6 mm); with it, in stages 1-4 and the floor stage, no foot point
+    (sole points and box corners) ends more than 1 cm under the surface (2.6 mm; the corners 3.2 cm
     without the floor stage)."""
     jump = load_deepmimic("jump", fps=30.0, body=body).slice(0, 30)
     obs = synthetic.observe(synthetic.place_on_ground(jump, body), body, noise_px=2.0, dropout=0.05)
@@ -127,8 +127,26 @@ def test_no_foot_ends_below_the_floor_on_a_jump(body):
         deepest[on] = (-float(sole[..., 2].min()), -float(box[..., 2].min()))
         assert on or "penetration" not in r.history[-1]
     (sole_off, box_off), (sole_on, box_on) = deepest[False], deepest[True]
-    assert sole_off > 0.01 and box_off > 0.03, deepest
+    assert sole_off > 0.005 and box_off > 0.03, deepest
     assert sole_on < 0.01 and box_on < 0.01, deepest
+
+
+def test_a_distant_person_is_held_to_the_keypoints_as_a_near_one(body):
+    """The walk 15 m from a camera 4 m up, 12 deg down (98 px/m at the person, a third of the walk_obs
+    view's 325): with the residuals in pixels the keypoints weighed a tenth as much against the
+    smoothness, contact and prior terms and the fit walked crouched (knees 0.75 rad on average against
+    the truth's 0.50, MPJPE 72.9 mm); rescaled to the image scale the weights were set at (fit.yaml
+    image_scale), 0.55 rad and 51.7 mm."""
+    walk = synthetic.place_on_ground(load_deepmimic("walk", fps=30.0, body=body), body)
+    truth = synthetic.pose(walk, body).joints.numpy()
+    cam = synthetic.pitched_camera(truth, 15.0, -60.0, 4.0, 12.0)
+    assert 90.0 < cam.pixels_per_metre(truth[:, 0]).mean() < 110.0
+    obs = synthetic.observe(walk, body, cam, noise_px=2.0, dropout=0.05, seed=0)
+    r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=FitConfig.default(sdf_resolution=64),
+            progress=False)  # fmt: skip
+    knees = lambda m: float(np.linalg.norm(m.poses[:, [4, 5]], axis=-1).mean())  # noqa: E731
+    assert abs(knees(r.motion) - knees(walk)) < 0.15
+    assert mpjpe(synthetic.pose(r.motion, body).joints.numpy(), truth) < 60.0  # mm
 
 
 def test_bad_keypoints_raise(body, walk_obs):
@@ -193,15 +211,15 @@ def test_scene_sdf_is_rebuilt_only_when_the_feet_leave_its_box(body, walk_obs, m
 
 def test_skating_term_holds_the_fitted_stance_foot_still(body, walk_obs):
     """Where the true foot is planted, the fitted foot's sole point jitters with the monocular depth of
-    the body unless the stage-4 skating term holds it (measured: 1.24 -> 0.55 m/s mean speed over the
-    48 planted frames)."""
+    the body unless the stage-4 skating term holds it (measured: 0.75 -> 0.34 m/s mean speed over the
+    48 planted frames; with half the iterations, unconverged, 0.91 -> 0.75)."""
     m = synthetic.place_on_ground(clip("walk", 30), body)
     truth = foot_points(body, synthetic.pose(m, body), torch.as_tensor(m.shape), FitConfig.default()).numpy()
     step = lambda p: np.linalg.norm(np.diff(p[..., :2], axis=0), axis=-1) * 30.0  # noqa: E731
     planted = (step(truth) < 0.15) & (truth[1:, :, 2] < 0.02)
     speed = {}
     for on in (False, True):
-        cfg = FitConfig.default(iterations_scale=0.5, sdf_resolution=32)
+        cfg = FitConfig.default(sdf_resolution=32)
         for stage in cfg.stages:
             stage.skate *= on
         r = fit(walk_obs, walk_obs.camera, body, scene=plane_mesh(0.0), config=cfg, progress=False)

@@ -99,7 +99,8 @@ def test_ray_batch_gives_the_files_of_single_captures(ray_batch, singles, inputs
     rows = _summary(ray_batch)
     assert list(rows) == list(CLIPS)
     for name, row in rows.items():
-        assert row["status"] == "done" and int(row["frames"]) == CLIPS[name] and row["error"] == ""
+        frames = json.loads((singles / name / "metrics.json").read_text())["frames"]  # as tracked alone
+        assert row["status"] == "done" and int(row["frames"]) == frames > 0 and row["error"] == ""
         assert float(row["seconds"]) > 0 and row["penetration"] != ""
     html = (ray_batch / "index.html").read_text()
     assert all(f"{c}/log.txt" in html for c in CLIPS)

@@ -61,6 +61,28 @@ data:
   # Residuals in pixels, robustified as in SMPLify: rho(r) = s^2 r^2 / (s^2 + r^2), s = gmof_sigma_px
   # (~r^2 for small residuals, bounded for outliers). Keypoints below min_confidence count as missing.
   gmof_sigma_px: 100.0
+  # A person smaller in the image than image_scale (px per metre at the person) has the data term's
+  # residuals scaled by image_scale / s_t, s_t = f / depth of the fitted pelvis (mocon.kinematic.fit):
+  # their keypoints weigh as if seen at that scale. 325 = make demo's person (4.4 m from its camera),
+  # where the weights were tuned; 0 = raw pixels (the paper's), in which a distant person's keypoints
+  # weigh (s_t / 325)^2 as much against the smoothness, contact and prior terms and the fit walked
+  # crouched: the DeepMimic walk 15 m from a camera 4 m up, 12 deg down (98 px/m; 2 px noise) was
+  # fitted with the knees at 0.75 rad against the truth's 0.50 (tests/test_kinematic_fit.py).
+  # Residuals rescaled to a fixed scale for every person (near ones down-weighted too), fit MPJPE /
+  # PA-MPJPE mm at 0 / 325 / 490 / 700 / 1000: make demo 50.8 / 41.6, 50.3 / 40.9, 47.1 / 37.9, 50.8 /
+  # 41.4, 57.9 / 48.5; the walk at 15 m 72.9 / 58.9, 51.7 / 41.2, 51.3 / 40.9, 56.2 / 44.5, 65.4 /
+  # 52.9; at 8 m 66.7, 59.7, 54.7, 57.1, 61.2 (MPJPE). The physical capture of the walk at 15 m
+  # (experiments/far_camera_capture.py, seeds 0-3; MPJPE / PA / e_S / e_fz mm, skating): 0: 69.66 /
+  # 56.42 / 8.08 / 23.47, 0.94 (fit 73.67 / 58.90 / 13.05 / 24.70); 325: 53.72 / 41.12 / 7.68 / 31.06,
+  # 0.89 (fit 51.88 / 41.52 / 19.48 / 45.73); 490: 64.13 / 43.52 / 9.92 / 25.02, 0.97 (fit 51.14 /
+  # 40.90 / 20.01 / 47.76): its jerkier reference is tracked worse. bench/fit_real.py (the held-apart
+  # CMU capture at 4.5 m, 490 px/m, 3 px noise; MPJPE / PA / e_S / e_fz / pen mm): 0: 102.8 / 71.7 /
+  # 20.0 / 37.2 / 6.2; 325 for everyone: 103.4 / 73.6 / 18.4 / 41.9 / 3.5; 490: 99.4 / 70.9 / 19.5 /
+  # 37.1 / 7.1; only the smaller scaled (this): 102.5 / 71.7 / 19.7 / 36.8 / 6.5. At 15 m (147 px/m)
+  # 0: 131.0 / 80.3 / 39.7 / 17.8 / 2.6; 325: 125.2 / 77.0 / 43.2 / 28.3 / 10.7; 490: 138.7 / 81.0 /
+  # 63.6 / 37.7 / 21.9. The price, with noise of a fixed number of pixels: a distant fit follows it
+  # more (e_S, e_fz up), where a detector's error is rather a fraction of the person's size.
+  image_scale: 325.0
   min_confidence: 0.05
 
 prior:

@@ -42,7 +42,7 @@ import numpy as np
 
 from mocon.body.skeleton import ANKLES, END_EFFECTORS, FEET, NUM_JOINTS, NUM_KEYPOINTS
 from mocon.errors import MoconError
-from mocon.kinematic.camera import MIN_DEPTH, Camera
+from mocon.kinematic.camera import Camera
 
 NUM_ROT = 18  # root orientation + 17 movable joints
 FOOT_JOINTS = tuple(zip(ANKLES, FEET, strict=True))  # (ankle, toes) of the left and right foot
@@ -171,7 +171,7 @@ def loss_reproj(
     pixels_per_metre: float = 1.0,
 ) -> np.ndarray:
     """Eq. L_reproj: sum_k sigma_k ||Pi(x_k) - p_k||^2 / s^2 (C,): m^2 with ``s = pixels_per_metre``
-    the image scale at the person (:func:`pixels_per_metre`), px^2 with the default 1.
+    the image scale at the person (:meth:`Camera.pixels_per_metre`), px^2 with the default 1.
 
     keypoints3d (C, 17, 3) world, keypoints2d (17, 2) pixels, confidence (17,) (sigma; 0 = missing).
     Non-finite detections count as missing.
@@ -191,12 +191,6 @@ def loss_reproj(
                          f"got {pixels_per_metre}")  # fmt: skip
     uv = camera.project(keypoints3d)  # (C, 17, 2)
     return np.sum(conf[None] * np.sum((uv - kp2[None]) ** 2, axis=-1), axis=1) / pixels_per_metre**2
-
-
-def pixels_per_metre(camera: Camera, points: np.ndarray) -> np.ndarray:
-    """(...,) the image scale ``s = sqrt(f_x f_y) / z`` (px/m) at (..., 3) world points of depth ``z``."""
-    focal = float(np.sqrt(camera.K[0, 0] * camera.K[1, 1]))
-    return focal / np.maximum(camera.depth(points), MIN_DEPTH)
 
 
 def loss_slide(joints: np.ndarray, start: np.ndarray, planted: np.ndarray) -> np.ndarray:
@@ -237,7 +231,7 @@ def loss_terms(
     scale: float = 1.0,
 ) -> dict[str, np.ndarray]:
     """All unweighted terms of L_sam, each (C,). ``reproj`` is zero without keypoints and camera; ``scale``
-    is its image scale at the person (px/m, :func:`pixels_per_metre`)."""
+    is its image scale at the person (px/m, :meth:`Camera.pixels_per_metre`)."""
     _check(sim, ref)
     terms: dict[str, np.ndarray] = {}
     terms["tra_pose"], terms["tra_joints"], terms["tra_root"] = loss_tra(sim, ref)

@@ -51,7 +51,6 @@ from mocon.control.losses import (
     Features,
     loss_sam,
     loss_terms,
-    pixels_per_metre,
     weights_from,
 )
 from mocon.control.samplers import ReferenceFrame, Sampler, fitted_config
@@ -369,7 +368,7 @@ class Tracker:
             self.planted = planted_feet(lows, feet, s.sampling_hz, s.planted_max_height, s.planted_max_speed)
         self.num_frames = self.ref.num_frames
         # L_reproj's image scale per frame: at the reference root
-        self.px_per_m = (pixels_per_metre(self.camera, self.ref_feat.joints[:, 0]) if self.camera is not None
+        self.px_per_m = (self.camera.pixels_per_metre(self.ref_feat.joints[:, 0]) if self.camera is not None
                          else np.ones(self.num_frames))  # fmt: skip
         window = max(1, int(round(s.initial_com_window * s.sampling_hz)))
         self.initial_state = initial_state(self.ref_states[0], self.ref_feat.com_vel, window)

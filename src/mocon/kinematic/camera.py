@@ -138,6 +138,12 @@ class Camera:
         """(..., 3) world points -> (...,) depth along the optical axis."""
         return self.to_camera(points)[..., 2]
 
+    def pixels_per_metre(self, points: np.ndarray) -> np.ndarray:
+        """(...,) the image scale ``s = sqrt(f_x f_y) / z`` (px/m) at (..., 3) world points of depth ``z``
+        (clamped at :data:`MIN_DEPTH`): how many pixels a metre at those points spans."""
+        focal = float(np.sqrt(self.K[0, 0] * self.K[1, 1]))
+        return focal / np.maximum(self.depth(points), MIN_DEPTH)
+
     def back_project(self, pixels: np.ndarray, depth: np.ndarray | float) -> np.ndarray:
         """(..., 2) pixels at camera depth ``depth`` -> (..., 3) world points."""
         uv = np.asarray(pixels, dtype=np.float64)

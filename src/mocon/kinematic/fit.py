@@ -4,7 +4,7 @@ Variables, for ``T`` frames: body pose ``theta_t`` (23 axis-angles, SMPL joints 
 rotation ``R_t`` (rotation vector), translation ``tau_t`` and one shape ``beta`` for the sequence.
 The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's table) is
 
-    L = w_data  sum_t sum_k c_tk rho_s(||Pi(K_tk) - p_tk||)                            (eq. 2)
+    L = w_data  sum_t sum_k c_tk rho_s(a_t ||Pi(K_tk) - p_tk||)                        (eq. 2)
       + w_shape ||beta||^2 + w_pose sum_t ||theta_t||^2                                (eq. 3)
       + w_smooth sum_t (||D2 theta_t||^2 + ||D2 R_t||_F^2 + ||a D2 tau_t||^2)             (eq. 3)
       + w_scene sum_t sum_f rho_GM(SDF(x_tf))                                          (eq. 4)
@@ -13,7 +13,12 @@ The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's ta
 
 with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, ``p_tk`` and ``c_tk``
 the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
-(``s = gmof_sigma_px``; ~``r^2`` for small residuals), ``D2 x_t = x_{t+1} - 2 x_t + x_{t-1}``, the
+(``s = gmof_sigma_px``; ~``r^2`` for small residuals), ``a_t = max(1, image_scale / s_t)`` (ours) with
+``s_t`` the frame's image scale at the person (px/m, ``f / depth`` of the current pelvis estimate, held
+constant in the gradient; :meth:`Camera.pixels_per_metre`): a person smaller in the image than the
+scale the weights were set at is held to the keypoints as if seen at that scale, where in raw pixels
+(the paper's; ``image_scale`` 0: ``a_t = 1``) a distant person's keypoints lose weight against the
+other terms with the square of the distance, ``D2 x_t = x_{t+1} - 2 x_t + x_{t-1}``, the
 rotation's second difference taken on its matrix (no wrap-around), ``a = trans_scale`` and
 ``rho_GM`` Geman-McClure on the signed distance of the sole points ``x_tf`` (:func:`foot_points`;
 per foot the lower of heel and toe, and with ``lowest_foot_only`` per frame only the lower foot, so a
@@ -117,6 +122,7 @@ class FitConfig:
     chunk: int = 5
     dtype: str = "float64"
     gmof_sigma_px: float = 100.0
+    image_scale: float = 0.0  # px/m at the person at which the data term's pixels count (0: raw pixels)
     min_confidence: float = 0.05
     trans_scale: float = 10.0
     pose_prior_scale: float = 1.0
@@ -530,6 +536,10 @@ class _Problem:
         cfg = self.cfg
         out = self.forward()
         r2 = ((self.camera.project_torch(out.keypoints) - self.target) ** 2).sum(-1)
+        if cfg.image_scale > 0:  # a person smaller in the image: residuals as pixels at image_scale
+            scale = self.camera.pixels_per_metre(out.joints[:, 0].detach().numpy())
+            a = np.maximum(1.0, cfg.image_scale / scale)
+            r2 = r2 * torch.as_tensor(a**2, dtype=r2.dtype)[:, None]
         terms = {
             "data": (self.conf * _gmof(r2, cfg.gmof_sigma_px)).sum(),
             "pose_prior": (self.pose_var**2).sum(),  # ||theta||^2, or ||z||^2 with the motion prior
