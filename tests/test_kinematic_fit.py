@@ -1,5 +1,6 @@
 """The fit on synthetic observations of a DeepMimic walk (short clips, few iterations)."""
 
+import copy
 import json
 
 import numpy as np
@@ -230,7 +231,15 @@ def test_skating_term_holds_the_fitted_stance_foot_still(body, walk_obs):
 
 
 def test_a_stage_weight_that_is_not_a_number_is_named():
-    data = mconfig.load("fit")
+    data = copy.deepcopy(mconfig.load("fit"))  # the loaded config is cached: never mutate it
     data["stages"][-1]["penetration"] = "1.0e7"  # what YAML makes of 1.0e7 (no sign in the exponent)
     with pytest.raises(MoconError, match="stage 'floor' penetration must be a number, got '1.0e7'"):
+        FitConfig.from_dict(data)
+
+
+@pytest.mark.parametrize("bad", [-1.0, "325", float("nan")])
+def test_a_bad_image_scale_is_named(bad):
+    data = copy.deepcopy(mconfig.load("fit"))  # the loaded config is cached: never mutate it
+    data["data"]["image_scale"] = bad
+    with pytest.raises(MoconError, match="data.image_scale must be a number >= 0"):
         FitConfig.from_dict(data)

@@ -145,6 +145,15 @@ class FitConfig:
     rigid_iterations: int = 20
     extra: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        scale = self.image_scale
+        number = isinstance(scale, (int, float)) and not isinstance(scale, bool)
+        if not (number and math.isfinite(scale) and scale >= 0):
+            raise MoconError(
+                f"fit config: data.image_scale must be a number >= 0 (px per metre at the person; 0: raw "
+                f"pixels), got {scale!r}"
+            )
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FitConfig:
         flat: dict[str, Any] = {}
