@@ -34,6 +34,14 @@
 #   bench/fit_real.py (MPJPE / PA-MPJPE / e_S / e_fz / pen mm, skating %; the source's 21.7%):
 #     109.5 / 72.4 / 25.5 / 30.1 / 23.4, 98.5 | 108.0 / 72.0 / 22.1 / 29.9 / 20.3, 97.0 |
 #     109.2 / 71.9 / 22.2 / 30.5 / 21.7, 91.4
+#   With image_scale (below): make demo's fitted stance foot still slides 0.55 m/s (median of the
+#   lower foot; the truth's 0.01), mostly along the camera's depth (0.47 against 0.26 m/s across),
+#   while its ankle keypoint moves 4.7 px per frame planted and 19 moving. Measured, not kept: the
+#   weight c_tf = max(c_tf, exp(-(a_t v / 8 px)^2)), v the ankle keypoint's image step, with 1e5: the
+#   fit 50.6 / 41.4 / 8.48 / 25.5 -> 49.8 / 40.8 / 6.71 / 24.2 (MPJPE / PA / e_S / e_fz), foot 0.29
+#   m/s, skating 1.00 -> 0.87; physical, eight seeds 49.35 / 40.24 / 6.87 / 23.28 -> 49.03 / 39.79 /
+#   6.28 / 21.10; fit_real 71.7 -> 71.5 PA-MPJPE, skating 96.6 -> 91.5%; but the walk at 15 m
+#   (experiments/far_camera_capture.py, 4 seeds) 53.72 -> 64.61 mm physical (57-72 per seed).
 # floor (ours, the last stage; mocon.kinematic.fit): only a per-frame turn u of each foot about its ankle
 # (foot_turn: weight of ||u||^2, rad^2) and the root translation are free, with the penetration weight
 # 100x stage 4's: the deepest point under the floor, with and without the stage (real CMU 01_01 walk,
