@@ -243,3 +243,10 @@ def test_a_bad_image_scale_is_named(bad):
     data["data"]["image_scale"] = bad
     with pytest.raises(MoconError, match="data.image_scale must be a number >= 0"):
         FitConfig.from_dict(data)
+
+
+def test_a_bad_image_scale_given_in_code_is_named_too():
+    with pytest.raises(MoconError, match="data.image_scale must be a number >= 0"):
+        FitConfig.default(image_scale=-1.0)
+    with pytest.raises(MoconError, match="unknown option 'torch_dtype'"):
+        FitConfig.default(torch_dtype="float32")

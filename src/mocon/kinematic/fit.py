@@ -70,7 +70,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -113,6 +113,11 @@ class Stage:
     foot_turn: float = 0.0  # weight of ||turn||^2 of the feet's per-frame turns (floor stage)
 
 
+def _is_number(value: Any) -> bool:
+    """An int or float config value (YAML's booleans and text like 1.0e7 are not)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
 @dataclass
 class FitConfig:
     """All tuning of the fit; :meth:`default` reads ``config/fit.yaml``."""
@@ -147,8 +152,7 @@ class FitConfig:
 
     def __post_init__(self) -> None:
         scale = self.image_scale
-        number = isinstance(scale, (int, float)) and not isinstance(scale, bool)
-        if not (number and math.isfinite(scale) and scale >= 0):
+        if not (_is_number(scale) and math.isfinite(scale) and scale >= 0):
             raise MoconError(
                 f"fit config: data.image_scale must be a number >= 0 (px per metre at the person; 0: raw "
                 f"pixels), got {scale!r}"
@@ -170,8 +174,7 @@ class FitConfig:
         for stage in stages:
             for f in fields(Stage):
                 value = getattr(stage, f.name)
-                number = isinstance(value, (int, float)) and not isinstance(value, bool)
-                if f.type in ("float", float) and not number:
+                if f.type in ("float", float) and not _is_number(value):
                     raise MoconError(
                         f"fit config: stage {stage.name!r} {f.name} must be a number, got {value!r}"
                         " (YAML reads 1.0e7 as text: write 1.0e+7)"
@@ -184,11 +187,10 @@ class FitConfig:
         cfg = cls.from_dict(mconfig.load("fit"))
         for s in cfg.stages:
             s.iterations = max(1, int(round(s.iterations * iterations_scale)))
-        for k, v in overrides.items():
-            if not hasattr(cfg, k):
-                raise MoconError(f"fit config: unknown option {k!r}")
-            setattr(cfg, k, v)
-        return cfg
+        unknown = sorted(set(overrides) - {f.name for f in fields(cls)})
+        if unknown:
+            raise MoconError(f"fit config: unknown option {unknown[0]!r}")
+        return replace(cfg, **overrides)  # checked as the file's values are
 
     @property
     def torch_dtype(self) -> torch.dtype:
