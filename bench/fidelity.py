@@ -31,8 +31,7 @@ from mocon.control.dynamics import SimDynamics
 from mocon.control.samplers import Sampler, default_sampler, make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.eval import metrics
-from mocon.formats.deepmimic import load_deepmimic
-from mocon.motion import Motion
+from mocon.formats.reference import load_reference
 
 CLIPS = ("walk", "run", "jump", "kick", "punch", "dance_a", "spinkick", "cartwheel")
 
@@ -43,7 +42,7 @@ def track_clip(dyn: SimDynamics, clip: str, sampler: str | Sampler, trials: int,
     module docstring); ``per_trial`` prints a line per trial as well (seed, success, frames, MPJPE,
     W-MPJPE, e_fz), to compare settings trial by trial."""
     body = dyn.body
-    ref = Motion.load(clip) if clip.endswith(".npz") else load_deepmimic(clip, fps=30, body=body)
+    ref = load_reference(clip, body=body)
     if frames:
         ref = ref.slice(0, frames)
     st = TrackSettings.from_config(num_samples=n, num_saved=k)

@@ -120,3 +120,51 @@ def test_cli_prior_data_quiet_prints_only_its_summary(tmp_path, capfd):
     assert "1 shards (1 written, 0 already there)" in out
     assert "prior-data shards" not in out + err  # no progress bar
     assert len(load_dataset(tmp_path / "d")["mu"]) == 2
+
+
+def test_beam_pseudo_gt_is_what_the_tracker_kept(tmp_path):
+    """dataset.pseudo_gt: beam (#14: the pseudo ground truth of the states the tracker visits): one shard
+    per clip, a DeepMimic name or a motion file (the real captures); per frame t the K kept corrections
+    (``best``, inside the sampler's box), each paired with its parent's state, and the frame's target the
+    mean and floored std of those K; a rerun skips the clips done; a bad mode is refused."""
+    from mocon.control.samplers import sampling_widths
+    from mocon.formats.deepmimic import load_deepmimic
+
+    clip_file = tmp_path / "real_walk.npz"
+    load_deepmimic("walk", fps=30.0).slice(10, 30).save(clip_file)
+    ds = small_settings()
+    ds["pseudo_gt"] = "beam"
+    k = 4
+    ds["tracking"] = {"num_samples": 16, "num_saved": k, "seed": 0, "max_frames": 5, "threads": 1}
+    out = tmp_path / "beam"
+    r = write_dataset(["walk", str(clip_file)], out, pairs=1, settings=ds, progress=False)
+    assert (r["done"], r["skipped"], r["shards"]) == (2, 0, 2)
+    data = load_dataset(out)
+    assert set(data["clip"]) == {"walk", "real_walk"}
+    assert r["pairs"] == len(data["frame"]) == r["tracked"] * k * 4  # 4 transitions of 5 frames, K each
+    w = sampling_widths()
+    assert (np.abs(data["best"]) <= w + 1e-12).all()
+    assert np.abs(data["best"][:, w > 0]).max() > 0.0
+    for clip in ("walk", "real_walk"):
+        for t in range(1, 5):
+            rows = (data["clip"] == clip) & (data["frame"] == t)
+            assert rows.sum() == k
+            kept = data["best"][rows]
+            np.testing.assert_allclose(data["mu"][rows], np.broadcast_to(kept.mean(axis=0), kept.shape))
+            floor = np.where(w > 0, np.maximum(kept.std(axis=0), ds["min_std"]), ds["min_std"])
+            np.testing.assert_allclose(data["std"][rows], np.broadcast_to(floor, kept.shape))
+            # the start states are the character's (simulated), one frame behind the reference
+            assert len(np.unique(data["ref_state"][rows], axis=0)) == 1
+            assert np.abs(data["state"][rows] - data["ref_state"][rows]).max() > 1e-3
+    stamp = os.stat(out / "shard_00000.npz").st_mtime_ns
+    (out / "shard_00001.npz").unlink()
+    r = write_dataset(["walk", str(clip_file)], out, pairs=1, settings=ds, progress=False)
+    assert (r["done"], r["skipped"]) == (1, 1)
+    assert os.stat(out / "shard_00000.npz").st_mtime_ns == stamp
+    np.testing.assert_array_equal(load_dataset(out)["best"], data["best"])  # the same track again
+    bad = copy.deepcopy(ds)
+    bad["pseudo_gt"] = "oracle"
+    with pytest.raises(MoconError, match="dataset.pseudo_gt"):
+        write_dataset(["walk"], tmp_path / "bad", pairs=1, settings=bad, progress=False)
+    with pytest.raises(MoconError, match="no such motion file"):
+        write_dataset([str(tmp_path / "none.npz")], tmp_path / "bad2", pairs=1, settings=ds, progress=False)

@@ -19,15 +19,18 @@ def prior_data(
     ray: Ray = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
 ) -> None:
-    """Write (state, reference) pairs with CMA-ES pseudo ground truth; a rerun resumes."""
+    """Write (state, reference) pairs with their pseudo ground truth (CMA-ES or the tracker's beam,
+    prior.yaml dataset.pseudo_gt); a rerun resumes."""
     from mocon.prior.dataset import write_dataset
 
     r = write_dataset(clips, output, pairs=pairs, seed=seed, where=where(workers, ray, cpus=1),
                       progress=not quiet)  # fmt: skip
-    typer.echo(
-        f"{output}: {r['shards']} shards ({r['done']} written, {r['skipped']} already there); "
-        f"mean L_sam of dq=0 {r['zero_loss']:.3f}, of CMA-ES best {r['best_loss']:.3f}"
-    )
+    head = f"{output}: {r['shards']} shards ({r['done']} written, {r['skipped']} already there)"
+    if "pairs" in r:  # the beam pseudo ground truth (prior.yaml dataset.pseudo_gt)
+        typer.echo(f"{head}; {r['pairs']} pairs from the {r['done']} clips tracked now "
+                   f"({r['tracked']} to their end)")  # fmt: skip
+    else:
+        typer.echo(f"{head}; mean L_sam of dq=0 {r['zero_loss']:.3f}, of CMA-ES best {r['best_loss']:.3f}")
 
 
 @app.command("prior-train")

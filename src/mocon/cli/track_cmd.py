@@ -22,20 +22,7 @@ import typer
 from mocon.cli.app import CAMERA_HELP, app
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
-from mocon.motion import Motion
-
-
-def _load_reference(ref: str) -> Motion:
-    p = Path(ref)
-    if p.is_file() or p.suffix == ".npz":
-        return Motion.load(p)
-    from mocon.formats.deepmimic import is_clip, load_deepmimic
-
-    if is_clip(ref):
-        from mocon.body import load_body_model
-
-        return load_deepmimic(ref, fps=30.0, body=load_body_model("free"))
-    raise MoconError(f"{ref}: no such file (a motion .npz or a DeepMimic clip name)")
+from mocon.formats.reference import load_reference
 
 
 @app.command()
@@ -87,7 +74,7 @@ def track(
     sampler = sampler or default_sampler()
     if (keypoints is None) != (camera is None):
         raise MoconError("--keypoints and --camera go together (the reprojection term needs both)")
-    motion = _load_reference(reference)
+    motion = load_reference(reference)
     kp = cam = None
     if keypoints is not None and camera is not None:
         cam, track = camera_for_track(camera, read_keypoints(keypoints))

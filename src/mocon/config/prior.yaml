@@ -10,6 +10,23 @@ dataset:
   # shipped weights') or "tracked" (the tracker's traced path at t-1 plus noise, with the tracker's own
   # reference and base target at t: the states a tracked trajectory visits; mocon.prior.dataset).
   states: interpolated
+  # Pseudo ground truth: "cmaes" (the paper's: a CMA-ES run per pair, on the states above) or "beam"
+  # (mocon.prior.dataset.beam_pairs: each clip tracked once with the default sampler at `tracking`'s N
+  # and K; per frame the K states the tracker kept, each paired with its parent's state, and the
+  # target D(mu, sigma) the kept corrections' mean and std: corrections that survived the tracker's
+  # lookahead, where CMA-ES gives the best of one frame; no noise, the states are the tracker's own;
+  # --pairs does not apply: every kept state of the tracks is a pair).
+  # Measured (uniform N=1000, K=20, seed 0; walk run punch dance_a dance_b spin spinkick, 4480 pairs,
+  # 6 min; KL stage 60 epochs, 40 s): the kept corrections' std is 0.54 w (w the sampling half widths;
+  # uniform's own is 0.577 w), their mean at the noise level of 20 draws (median |mu| 0.10 w). Tracked
+  # at the learnt sigma (sampler.sigma_scale 1), N=200, K=20, 2 trials (success, frames, MPJPE / e_S
+  # mm): walk 2/2 23.7 / 7.27, run 2/2 47.3 / 13.80, kick 0/2 37 of 47, jump 0/2 30 of 54; uniform at
+  # the same N: walk 30.2 / 9.75, run 2/2 49.9 / 15.55, kick 1/2 (38), jump 0/2 (38); a Gaussian about
+  # zero at 0.54 w: walk 25.6 / 8.15, run 1/2 67.3, kick 28, jump 34; the CMA-ES pseudo ground truth of
+  # tracked states (16384 pairs of 13 clips, states: tracked, cmaes.spread: widths, sigma0 0.25; its
+  # std ends at 0.18 w in every coordinate) at scale 1: walk 38.3 mm, run 0/2 (12 of 25), kick 26,
+  # jump 37.
+  pseudo_gt: cmaes
   tracking:                # "tracked": each clip tracked once with the default sampler
     num_samples: 1000      # N
     num_saved: 20          # K

@@ -61,8 +61,10 @@ from mocon.control.samplers import CMAESSampler, ReferenceFrame, correction_boun
 from mocon.distribute import DONE, Job, Where, run_jobs
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
+from mocon.formats.reference import is_motion_file, load_reference, reference_name
 from mocon.sim.state import Q_DIM
 
+PSEUDO_GT = ("cmaes", "beam")
 SHARD_KEYS = (
     "state", "ref_state", "base", "ref_joints", "mu", "std", "best", "zero_loss", "best_loss", "mean_loss",
     "clip", "frame",
@@ -180,41 +182,60 @@ def cmaes_pseudo_gt(
 
 # ------------------------------------------------------------------------------------ pairs
 def clip_states(dyn: Any, clip: str, fps: float, ground: bool = True) -> np.ndarray:
-    """(T, 114) reference states of a DeepMimic clip on the dynamics' character at ``fps``:
-    foot-preserving retarget onto its body and, with ``ground``, one shift that puts the clip's lowest
-    foot point on the ground (the tracker's ``clip`` grounding)."""
+    """(T, 114) reference states of a clip (a DeepMimic name or a motion file,
+    :func:`mocon.formats.reference.load_reference`) on the dynamics' character at ``fps``: a DeepMimic
+    clip retargeted foot-preserving onto its body and, with ``ground``, one shift that puts the clip's
+    lowest foot point on the ground (the tracker's ``clip`` grounding)."""
     from mocon.control.grounding import ground_states
-    from mocon.formats.deepmimic import load_deepmimic
 
-    states = dyn.reference_states(load_deepmimic(clip, fps=fps, body=dyn.body))
+    states = dyn.reference_states(load_reference(clip, fps=fps, body=dyn.body))
     return ground_states(dyn, states, "clip" if ground else "none", fps=fps)[0]
 
 
+def clip_id(clip: str) -> str:
+    """How a clip is recorded in ``meta.json`` and loaded by the workers: a DeepMimic clip's name or a
+    motion file's absolute path; an error when ``clip`` names neither."""
+    if is_motion_file(clip):
+        reference_name(clip)  # exists
+        return str(Path(clip).resolve())
+    return reference_name(clip)
+
+
 def clip_lengths(clips: Sequence[str], fps: float) -> list[int]:
+    """Frames of each clip at ``fps``."""
     from mocon.formats.deepmimic import read_clip
 
     out = []
     for c in clips:
-        times = read_clip(c).times
-        out.append(int(np.floor(times[-1] * fps + 1e-6)) + 1)
+        if is_motion_file(c):
+            out.append(load_reference(c, fps=fps).num_frames)
+        else:
+            times = read_clip(c).times
+            out.append(int(np.floor(times[-1] * fps + 1e-6)) + 1)
     return out
+
+
+def clip_tracker(dyn: Any, clip: str, fps: float, tracking: dict[str, Any]) -> Any:
+    """A :class:`mocon.control.tracker.Tracker` with the default sampler at ``tracking``'s N and K, set
+    up on the clip (at most ``tracking.max_frames`` frames; 0: all) as ``mocon track`` would."""
+    from mocon.control.samplers import default_sampler, make_sampler
+    from mocon.control.tracker import Tracker, TrackSettings
+
+    settings = TrackSettings.from_config(num_samples=int(tracking["num_samples"]),
+                                         num_saved=int(tracking["num_saved"]))  # fmt: skip
+    tracker = Tracker(dyn, make_sampler(default_sampler()), settings)
+    ref = load_reference(clip, fps=fps, body=dyn.body)
+    if int(tracking.get("max_frames", 0)) > 0:
+        ref = ref.slice(0, min(ref.num_frames, int(tracking["max_frames"])))
+    tracker.setup(ref, None)
+    return tracker
 
 
 def tracked_path(dyn: Any, clip: str, fps: float, tracking: dict[str, Any]) -> dict[str, np.ndarray]:
     """The states the tracker visits on a DeepMimic clip (module text): ``states`` (F, 114) its traced
     path, ``ref_states`` (F, 114) and ``base`` (F, 51) its reference states and base targets over the
     F frames it reached."""
-    from mocon.control.samplers import default_sampler, make_sampler
-    from mocon.control.tracker import Tracker, TrackSettings
-    from mocon.formats.deepmimic import load_deepmimic
-
-    settings = TrackSettings.from_config(num_samples=int(tracking["num_samples"]),
-                                         num_saved=int(tracking["num_saved"]))  # fmt: skip
-    tracker = Tracker(dyn, make_sampler(default_sampler()), settings)
-    ref = load_deepmimic(clip, fps=fps, body=dyn.body)
-    if int(tracking.get("max_frames", 0)) > 0:
-        ref = ref.slice(0, min(ref.num_frames, int(tracking["max_frames"])))
-    tracker.setup(ref, None)
+    tracker = clip_tracker(dyn, clip, fps, tracking)
     result = tracker.run_trial(int(tracking["seed"]))
     f = result.frames_done
     return {
@@ -231,7 +252,7 @@ def write_tracks(dyn: Any, clips: Sequence[str], fps: float, tracking: dict[str,
     directory.mkdir(parents=True, exist_ok=True)
     lengths = []
     for clip in tqdm(clips, desc="prior-data tracks", unit="clip", disable=not progress, leave=False):
-        path = directory / f"{clip}.npz"
+        path = directory / f"{reference_name(clip)}.npz"
         if not path.is_file():
             arrays = tracked_path(dyn, clip, fps, tracking)
             with atomic_path(path) as tmp, open(tmp, "wb") as fh:
@@ -306,7 +327,7 @@ def run_shard(job: ShardJob, *, path: Path) -> dict[str, float]:
             cache[key] = {"states": states, "ref_states": states,
                           "base": lead_targets(states, float(ds["target_lead"]))}  # fmt: skip
         else:
-            with np.load(Path(job.tracks) / f"{c}.npz") as z:
+            with np.load(Path(job.tracks) / f"{reference_name(c)}.npz") as z:
                 cache[key] = {k: z[k] for k in ("states", "ref_states", "base")}
     rng = np.random.default_rng([job.seed, 1, job.index])
     ref = np.stack([cache[c, job.tracks]["ref_states"][t] for c, t in job.pairs])
@@ -321,12 +342,73 @@ def run_shard(job: ShardJob, *, path: Path) -> dict[str, float]:
         "base": base,
         "ref_joints": dyn.features(ref).joints,
         **gt,
-        "clip": np.array([c for c, _ in job.pairs]),
+        "clip": np.array([reference_name(c) for c, _ in job.pairs]),
         "frame": np.array([t for _, t in job.pairs]),
     }
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **arrays)
     return {"zero": float(np.mean(np.minimum(gt["zero_loss"], 1e6))), "best": float(np.mean(gt["best_loss"]))}
+
+
+@dataclass
+class BeamJob:
+    index: int
+    clip: str
+    seed: int
+    settings: dict[str, Any]
+
+
+def beam_pairs(tracker: Any, seed: int, min_std: float) -> tuple[dict[str, np.ndarray], bool, int]:
+    """One trial of ``tracker`` (set up on a clip) and the beam pseudo ground truth of the frames it
+    reached (module text): per kept state at ``t``, its parent's state at ``t-1``, the tracker's
+    reference state and base target at ``t``, the kept correction (``best``) and its loss, and the
+    frame's target ``mu``, ``std`` (the K kept corrections' mean and std, floored at ``min_std``; the
+    coordinates the sampler never draws get mean 0 and the floor). Also success and frames reached."""
+    from mocon.control.samplers import sampling_widths
+
+    free = sampling_widths() > 0
+    kept: dict[str, Any] = {}
+    result = tracker.run_trial(seed, checkpoint=lambda st: kept.__setitem__("beams", st.beams))
+    beams = kept.get("beams", [])
+    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("state", "ref_state", "base", "mu", "std", "best",
+                                                          "best_loss", "frame")}  # fmt: skip
+    for t in range(1, len(beams)):
+        b, prev = beams[t], beams[t - 1]
+        mu = np.where(free, b.corrections.mean(axis=0), 0.0)
+        std = np.where(free, np.maximum(b.corrections.std(axis=0), min_std), min_std)
+        for i, parent in enumerate(b.parents):
+            rows["state"].append(prev.states[parent])
+            rows["ref_state"].append(tracker.ref_states[t])
+            rows["base"].append(tracker.base_targets[t])
+            rows["mu"].append(mu)
+            rows["std"].append(std)
+            rows["best"].append(b.corrections[i])
+            rows["best_loss"].append(np.asarray(b.losses[i]))
+            rows["frame"].append(np.asarray(t))
+    arrays = {k: np.asarray(v, dtype=np.float64 if k != "frame" else np.int64) for k, v in rows.items()}
+    if not rows["frame"]:
+        arrays = {k: np.zeros((0, *shape)) for k, shape in (("state", (114,)), ("ref_state", (114,)),
+                  ("base", (NUM_ACTUATED_DOF,)), ("mu", (NUM_ACTUATED_DOF,)), ("std", (NUM_ACTUATED_DOF,)),
+                  ("best", (NUM_ACTUATED_DOF,)), ("best_loss", ()), ("frame", ()))}  # fmt: skip
+    return arrays, result.success, result.frames_done
+
+
+def run_beam_shard(job: BeamJob, *, path: Path) -> dict[str, float]:
+    """Track one clip (``dataset.tracking``) and atomically write its beam pairs to ``path``."""
+    dyn = _worker_dynamics()
+    ds = job.settings
+    tracker = clip_tracker(dyn, job.clip, float(ds["fps"]), ds["tracking"])
+    arrays, success, frames = beam_pairs(tracker, job.seed, float(ds["min_std"]))
+    n = len(arrays["frame"])
+    arrays.update(
+        ref_joints=dyn.features(arrays["ref_state"]).joints if n else np.zeros((0, 24, 3)),
+        zero_loss=np.full(n, np.nan),  # not computed: the beam's pairs have no CMA-ES run
+        mean_loss=np.full(n, np.nan),
+        clip=np.array([reference_name(job.clip)] * n),
+    )
+    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+        np.savez(fh, **arrays)
+    return {"pairs": float(n), "success": float(success), "frames": float(frames)}
 
 
 def _shard_ok(path: Path) -> bool:
@@ -348,11 +430,9 @@ def write_dataset(
 ) -> dict[str, Any]:
     """Write (or resume) a prior dataset; returns ``{"done": shards computed, "skipped": ..., ...}``.
     The shards run ``where`` says (default: one after the other here)."""
-    from mocon.formats.deepmimic import read_clip
-
     if pairs < 1:
         raise MoconError(f"--pairs must be >= 1, got {pairs}")
-    names = [read_clip(c).name for c in clips]  # validates the names
+    names = [clip_id(c) for c in clips]  # validates the names
     ds = dict(prior_config()["dataset"]) if settings is None else dict(settings)
     control = config.load("control")  # the tracker's conventions, recorded with the data
     ds.setdefault("target_lead", float(control.get("target_lead", 0.0)))
@@ -360,10 +440,17 @@ def write_dataset(
     mode = str(ds.get("states", "interpolated"))
     if mode not in ("interpolated", "tracked"):
         raise MoconError(f"prior config: dataset.states must be 'interpolated' or 'tracked', got {mode!r}")
+    pseudo = str(ds.get("pseudo_gt", "cmaes"))
+    if pseudo not in PSEUDO_GT:
+        raise MoconError(
+            f"prior config: dataset.pseudo_gt must be one of {', '.join(PSEUDO_GT)}, got {pseudo!r}"
+        )
     initial_stds(ds["cmaes"])  # a bad spread fails here, not in every shard
     out = Path(out_dir).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    meta = {"clips": names, "pairs": int(pairs), "seed": int(seed), "settings": ds}
+    # the beam takes every pair of the tracks: --pairs does not apply
+    count = int(pairs) if pseudo == "cmaes" else None
+    meta = {"clips": names, "pairs": count, "seed": int(seed), "settings": ds}
     meta_path = out / "meta.json"
     if meta_path.is_file():
         old = json.loads(meta_path.read_text())
@@ -374,6 +461,8 @@ def write_dataset(
     else:
         with atomic_path(meta_path) as tmp:
             tmp.write_text(json.dumps(meta, indent=1))
+    if pseudo == "beam":
+        return _write_beam_shards(names, out, int(seed), ds, where, progress)
     tracks, lengths = None, None
     if mode == "tracked":
         tracks = out / "tracks"
@@ -409,6 +498,34 @@ def write_dataset(
         "shards": skipped + len(jobs),
         "zero_loss": float(np.mean([s["zero"] for s in stats])) if stats else float("nan"),
         "best_loss": float(np.mean([s["best"] for s in stats])) if stats else float("nan"),
+    }
+
+
+def _write_beam_shards(clips: Sequence[str], out: Path, seed: int, ds: dict[str, Any], where: Where | None,
+                       progress: bool) -> dict[str, Any]:  # fmt: skip
+    """The beam pseudo ground truth: one shard (job) per clip, ``shard_XXXXX.npz`` in clip order."""
+    jobs, skipped = [], 0
+    for i, clip in enumerate(clips):
+        path = out / f"shard_{i:05d}.npz"
+        if path.is_file() and _shard_ok(path):
+            skipped += 1
+            continue
+        jobs.append(Job(path.stem, run_beam_shard, (BeamJob(i, clip, seed, ds),), {"path": path},
+                        outputs=("path",)))  # fmt: skip
+    outcomes = run_jobs(jobs, where or Where(), out, skipped=skipped, desc="prior-data clips",
+                        progress=progress)  # fmt: skip
+    failed = [o for o in outcomes if o.status != DONE]
+    if failed:
+        first = failed[0]
+        raise MoconError(f"{out}: {len(failed)} of {len(jobs)} clips failed ({first.name}: {first.error}); "
+                         "rerun to resume")  # fmt: skip
+    stats = [o.value for o in outcomes]
+    return {
+        "done": len(jobs),
+        "skipped": skipped,
+        "shards": skipped + len(jobs),
+        "pairs": int(sum(s["pairs"] for s in stats)),
+        "tracked": int(sum(s["success"] for s in stats)),
     }
 
 
