@@ -2,7 +2,8 @@
 
     python bench/prior_efficiency.py [--clips kick jump] [--budgets 50 100 200 500 1000]
         [--samplers prior kl uniform gaussian cmaes] [--trials 10] [-k 20] [--threads 2] [--seed 0]
-        [--weights PRIOR.pt] [--kl-weights PRIOR_KL.pt] [--sigma-scale S] [--no-cmaes-full]
+        [--weights PRIOR.pt] [--kl-weights PRIOR_KL.pt] [--sigma-scale S] [--explore E] [--no-cmaes-full]
+        [--frames F]
 
 Issue 14's table. Each clip (by default DeepMimic's kick and jump, the two kinds of motion held apart
 from the shipped prior's training, ``scripts/train_default_prior.sh``; a FreeBody ``.npz`` such as a
@@ -41,9 +42,9 @@ def build(name: str, n: int, k: int, a: argparse.Namespace) -> Sampler:
     if name == "cmaes_full":
         return make_sampler("cmaes")
     if name == "prior":
-        return PriorSampler(a.weights, sigma_scale=a.sigma_scale)
+        return PriorSampler(a.weights, sigma_scale=a.sigma_scale, explore=a.explore)
     if name == "kl":
-        return PriorSampler(a.kl_weights, sigma_scale=a.sigma_scale)
+        return PriorSampler(a.kl_weights, sigma_scale=a.sigma_scale, explore=a.explore)
     if name == "cmaes":
         popsize = int(config.load("control")["samplers"]["cmaes"]["popsize"])
         return make_sampler("cmaes", {"generations": max(1, n // (k * popsize))})
@@ -62,11 +63,14 @@ def main() -> None:
     ap.add_argument("--weights", default=str(default_weights()))
     ap.add_argument("--kl-weights", default=str(Path(default_weights()).with_name("prior_kl.pt")))
     ap.add_argument("--sigma-scale", type=float, default=None)
+    ap.add_argument("--explore", type=float, default=None, help="the priors' uniform share (prior.yaml)")
     ap.add_argument("--no-cmaes-full", action="store_true")
+    ap.add_argument("--frames", type=int, default=0, help="track only the first F frames of each clip")
     a = ap.parse_args()
     scale = a.sigma_scale if a.sigma_scale is not None else config.load("prior")["sampler"]["sigma_scale"]
     print(f"setting: K={a.k} trials={a.trials} threads={a.threads} seed={a.seed} sigma_scale={scale} "
-          f"weights={a.weights} kl_weights={a.kl_weights}", flush=True)  # fmt: skip
+          f"explore={a.explore} frames={a.frames} weights={a.weights} kl_weights={a.kl_weights}",
+          flush=True)  # fmt: skip
     print("clip | sampler | N | success | frames | MPJPE mm | e_S mm | e_fz mm | skating (clip) | s/frame")
     runs = [(name, n) for name in a.samplers for n in a.budgets]
     if "cmaes" in a.samplers and not a.no_cmaes_full:
@@ -77,7 +81,7 @@ def main() -> None:
         for clip in a.clips:
             tag = Path(clip).stem
             for name, n in runs:
-                r = track_clip(dyn, clip, build(name, n, a.k, a), a.trials, n, a.k, a.seed)
+                r = track_clip(dyn, clip, build(name, n, a.k, a), a.trials, n, a.k, a.seed, frames=a.frames)
                 print(f"{tag} | {name} | {n} | {r['success'] * a.trials:.0f}/{a.trials} | "
                       f"{r['frames']:.0f}/{r['num_frames']:.0f} | {r['mpjpe']:.1f} | {r['e_s']:.2f} | "
                       f"{r['e_fz']:.1f} | {r['skate']:.2f} ({r['clip_skate']:.2f}) | {r['s_per_frame']:.2f}",

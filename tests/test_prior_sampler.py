@@ -86,3 +86,29 @@ def test_tracker_runs_with_the_prior(dyn):
     settings = TrackSettings.from_config(num_samples=8, num_saved=2)
     res = Tracker(dyn, PriorSampler(), settings).track(motion, seed=0)
     assert res.best.frames_done == 4
+
+
+def test_exploration_share_draws_from_the_uniform_box(heldout):
+    """prior.yaml sampler.explore: that share of the draws comes from U(-w, w), the rest from the
+    encoder's Gaussian (here nearly a point, so the two are told apart); a share outside [0, 1) is refused."""
+    from mocon.control.samplers import sampling_widths
+    from mocon.errors import MoconError
+
+    states, ref = heldout
+    frame = ReferenceFrame(index=1, pose=ref[0, 6:57], state=ref[0])
+    point = PriorSampler(sigma_scale=1e-9, explore=0.0)
+    mu = point.propose(states[:2], frame, 1, np.random.default_rng(0))[:, 0]
+    mixed = PriorSampler(sigma_scale=1e-9, explore=0.3)
+    dq = mixed.propose(states[:2], frame, 400, np.random.default_rng(1))
+    lo, hi = correction_bounds()
+    at_mu = np.all(np.abs(dq - np.clip(mu[:, None], lo, hi)) < 1e-6, axis=-1)  # (2, 400)
+    assert 0.6 < at_mu.mean() < 0.8
+    w = sampling_widths()
+    box = dq[~at_mu]
+    assert (np.abs(box) <= w + 1e-12).all()
+    inside = (w > 0) & (w <= np.minimum(-lo, hi))  # boxes the correction bounds do not clip
+    assert inside.sum() > 20
+    np.testing.assert_allclose(box[:, inside].std(axis=0) / w[inside], 1 / np.sqrt(3), atol=0.08)
+    assert mixed.redraw(np.array([1, 0, 1]), np.random.default_rng(2)).shape == (3, 51)
+    with pytest.raises(MoconError, match="exploration share"):
+        PriorSampler(explore=1.0)

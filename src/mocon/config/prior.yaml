@@ -84,3 +84,6 @@ sampler:
   # exploration (N=200, K=10; experiments/prior_vs_samplers.py and the note of issue 6): at x4 walk 0/5,
   # kick 0/10, jump 0/10 (falls at frame ~20); x12 2/3, 2/3, 2/3; x20 kick 3/3, jump 3/3; x30 walk 3/3.
   sigma_scale: 20.0
+  # Share of each start state's draws taken from the uniform sampler's box U(-w, w) instead of the
+  # encoder's Gaussian (mocon.prior.sampler): a mixture with an exploration share.
+  explore: 0.0

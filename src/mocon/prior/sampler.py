@@ -1,7 +1,11 @@
 """The trained distribution prior as a sampler of the tracker (paper, "Motion capture with neural
 motion control"): for each saved start state the encoder regresses ``(mu, sigma)`` of the correction
 from (state, reference pose) and ``n`` corrections are drawn from that Gaussian, clipped to the
-correction bounds. One round per frame; no adaptation. Implements
+correction bounds. With an exploration share ``explore`` (``prior.yaml`` ``sampler.explore``), that share
+of each start state's draws comes instead from the uniform sampler's box ``U(-w, w)`` (``w``:
+:func:`mocon.control.samplers.sampling_widths`): a mixture ``(1 - e) N(mu, sigma) + e U(-w, w)`` that
+keeps some proposals away from a mean the prior got wrong (a motion it never saw). One round per frame;
+no adaptation. Implements
 :class:`mocon.control.samplers.Sampler`; the caller hands it to the tracker (``control`` never imports
 ``prior``).
 """
@@ -17,7 +21,7 @@ import torch
 
 from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF
-from mocon.control.samplers import ReferenceFrame, Sampler, correction_bounds
+from mocon.control.samplers import ReferenceFrame, Sampler, correction_bounds, sampling_widths
 from mocon.errors import MoconError
 from mocon.prior.features import encoder_input
 from mocon.prior.networks import Prior
@@ -40,6 +44,7 @@ class PriorSampler(Sampler):
         weights: str | os.PathLike[str] | Prior | None = None,
         sigma_scale: float | None = None,
         target_lead: float | None = None,
+        explore: float | None = None,
     ):
         if isinstance(weights, Prior):
             self.model = weights
@@ -53,6 +58,11 @@ class PriorSampler(Sampler):
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"prior sampler: sigma scale must be positive, got {scale}")
         self.sigma_scale = float(scale)
+        share = config.load("prior")["sampler"].get("explore", 0.0) if explore is None else explore
+        if not (np.isfinite(share) and 0.0 <= share < 1.0):
+            raise MoconError(f"prior sampler: exploration share must be in [0, 1), got {share}")
+        self.explore = float(share)
+        self.widths = sampling_widths()
         lead = config.load("control").get("target_lead", 0.0) if target_lead is None else target_lead
         self.target_lead = float(lead)
         self.lower, self.upper = correction_bounds()
@@ -70,7 +80,12 @@ class PriorSampler(Sampler):
 
     def _draw(self, mu: np.ndarray, sigma: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         eps = rng.normal(size=(mu.shape[0], n, NUM_ACTUATED_DOF))
-        return np.clip(mu[:, None] + sigma[:, None] * eps, self.lower, self.upper)
+        dq = mu[:, None] + sigma[:, None] * eps
+        if self.explore > 0:  # the mixture's uniform share (module text), chosen per draw
+            wide = rng.random((mu.shape[0], n, 1)) < self.explore
+            box = self.widths * rng.uniform(-1.0, 1.0, dq.shape)
+            dq = np.where(wide, box, dq)
+        return np.clip(dq, self.lower, self.upper)
 
     def propose(
         self, states: np.ndarray, reference: ReferenceFrame, n: int, rng: np.random.Generator
