@@ -61,21 +61,45 @@ def _mean_loss(dyn, smp, states, ref, n=16, seed=0):
     return float(np.mean(out))
 
 
-def test_trained_prior_beats_untrained_on_heldout_pairs(dyn, heldout):
-    states, ref = heldout
-    trained = PriorSampler()  # as the tracker samples it (prior.yaml sampler.sigma_scale)
-    torch_seed = 0
+def _fresh_like(trained: PriorSampler) -> PriorSampler:
+    """An untrained network with the trained one's input normalisation and conventions."""
     import torch
 
-    torch.manual_seed(torch_seed)
+    torch.manual_seed(0)
     fresh = Prior(trained.model.net_cfg, trained.model.encoder.free.numpy())
-    # same input normalisation: only the learnt weights differ
     fresh.encoder.norm.load_state_dict(trained.model.encoder.norm.state_dict())
     fresh.extra = dict(trained.model.extra)  # the same base-target convention
-    untrained = PriorSampler(fresh)
-    l_trained = _mean_loss(dyn, trained, states, ref)
-    l_untrained = _mean_loss(dyn, untrained, states, ref)
-    assert l_trained < l_untrained, (l_trained, l_untrained)
+    return PriorSampler(fresh, sigma_scale=1.0)
+
+
+def test_trained_prior_beats_untrained_on_heldout_pairs(dyn):
+    """The shipped prior predicts the beam pseudo ground truth (prior.yaml dataset.pseudo_gt: beam) of
+    a clip held apart from its training (kick) far better than an untrained network: mean KL(Q || D)
+    over the pairs of a short track (its own targets are noisy at this N and K; the shipped weights
+    came from N=1000, K=20)."""
+    import torch
+
+    from mocon.control.samplers import make_sampler
+    from mocon.control.tracker import Tracker, TrackSettings
+    from mocon.formats.deepmimic import load_deepmimic
+    from mocon.prior.dataset import beam_pairs
+    from mocon.prior.networks import kl_diag
+
+    settings = TrackSettings.from_config(num_samples=96, num_saved=8)
+    tracker = Tracker(dyn, make_sampler("uniform"), settings)
+    tracker.setup(load_deepmimic("kick", fps=30, body=dyn.body).slice(0, 8), None)
+    pairs, _, _ = beam_pairs(tracker, 0, float(prior_config()["dataset"]["min_std"]))
+    assert len(pairs["frame"]) >= 8 * 4
+
+    def kl(smp: PriorSampler) -> float:
+        mu, sigma = smp.distribution(pairs["state"], pairs["ref_state"][:, :57])
+        free = torch.as_tensor(smp.model.encoder.free.numpy())
+        q_mu, q_s, d_mu, d_s = (torch.as_tensor(v) for v in (mu, sigma, pairs["mu"], pairs["std"]))
+        return float(kl_diag(q_mu, torch.log(q_s), d_mu, d_s, free).mean())
+
+    trained = PriorSampler(sigma_scale=1.0)
+    l_trained, l_untrained = kl(trained), kl(_fresh_like(trained))
+    assert l_trained < 0.5 * l_untrained, (l_trained, l_untrained)
 
 
 def test_tracker_runs_with_the_prior(dyn):

@@ -15,6 +15,8 @@ def prior_data(
     output: Annotated[Path, typer.Option("-o", "--output", help="Dataset directory (shards, meta.json).")],
     pairs: Annotated[int, typer.Option(help="Number of (state, reference) pairs.")] = 640,
     seed: Annotated[int, typer.Option(help="Seed of the pair choice, noise and CMA-ES.")] = 0,
+    pseudo_gt: Annotated[str | None, typer.Option(
+        "--pseudo-gt", help="cmaes | beam (default: prior.yaml dataset.pseudo_gt).")] = None,
     workers: Workers = None,
     ray: Ray = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
@@ -23,8 +25,13 @@ def prior_data(
     prior.yaml dataset.pseudo_gt); a rerun resumes."""
     from mocon.prior.dataset import write_dataset
 
+    settings = None
+    if pseudo_gt is not None:
+        from mocon.prior.dataset import prior_config
+
+        settings = {**prior_config()["dataset"], "pseudo_gt": pseudo_gt}
     r = write_dataset(clips, output, pairs=pairs, seed=seed, where=where(workers, ray, cpus=1),
-                      progress=not quiet)  # fmt: skip
+                      settings=settings, progress=not quiet)  # fmt: skip
     head = f"{output}: {r['shards']} shards ({r['done']} written, {r['skipped']} already there)"
     if "pairs" in r:  # the beam pseudo ground truth (prior.yaml dataset.pseudo_gt)
         typer.echo(f"{head}; {r['pairs']} pairs from the {r['done']} clips tracked now "

@@ -71,7 +71,6 @@ def track(
 
     if trials < 1:
         raise MoconError(f"--trials must be >= 1, got {trials}")
-    sampler = sampler or default_sampler()
     if (keypoints is None) != (camera is None):
         raise MoconError("--keypoints and --camera go together (the reprojection term needs both)")
     motion = load_reference(reference)
@@ -80,6 +79,7 @@ def track(
         cam, track = camera_for_track(camera, read_keypoints(keypoints))
         kp = Keypoints2D.from_track(track)
     fitted = keypoints is not None if fitted is None else fitted
+    sampler = sampler or default_sampler(fitted=fitted)
     settings = TrackSettings.from_config(fitted=fitted, num_samples=n, num_saved=k)
     if sampler == "none":
         settings.num_samples = settings.num_saved = 1
@@ -87,7 +87,7 @@ def track(
     if sampler == "prior":
         from mocon.prior.sampler import PriorSampler
 
-        smp = PriorSampler(prior)
+        smp = PriorSampler(prior, fitted=fitted)
     else:
         smp = make_sampler(sampler, fitted=fitted)
     body = load_body_model(motion.body_model if motion.body_model in ("free", "smpl") else "free", smpl_path)

@@ -113,7 +113,11 @@ smooth_fitted_depth: 0.4
 # (bench/fidelity.py, uniform, N=1000, K=20, 2 trials, both: walk 20.3 -> 28.9 mm, e_S 7.48 -> 5.78,
 # skating 0.91 -> 0.73; run 2/2 50.1 mm -> 0/2, 14 of 25 frames): without keypoints the search needs
 # the whole box.
+# The sampler of such a reference when none is asked for (mocon capture, make demo): the neural prior
+# (prior.yaml sampler.fitted_sigma_scale; measured there: make demo's eight seeds 49.87 / 40.45 / 6.53 /
+# 16.78 mm, skating 0.76, against uniform's 49.35 / 40.24 / 6.87 / 23.28, 0.87).
 fitted:
+  default_sampler: prior
   weights:
     dyn_joints: 0.1
   samplers:

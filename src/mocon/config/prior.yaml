@@ -6,9 +6,9 @@
 # CMA-ES pseudo ground-truth distribution over the 51-D correction for each pair.
 dataset:
   fps: 30                  # clips resampled to the sampling rate
-  # Start states: "interpolated" (the clip's frame t-1 plus noise, the supplement's recipe and the
-  # shipped weights') or "tracked" (the tracker's traced path at t-1 plus noise, with the tracker's own
-  # reference and base target at t: the states a tracked trajectory visits; mocon.prior.dataset).
+  # Start states: "interpolated" (the clip's frame t-1 plus noise, the supplement's recipe) or
+  # "tracked" (the tracker's traced path at t-1 plus noise, with the tracker's own reference and base
+  # target at t: the states a tracked trajectory visits; mocon.prior.dataset).
   states: interpolated
   # Pseudo ground truth: "cmaes" (the paper's: a CMA-ES run per pair, on the states above) or "beam"
   # (mocon.prior.dataset.beam_pairs: each clip tracked once with the default sampler at `tracking`'s N
@@ -26,12 +26,12 @@ dataset:
   # tracked states (16384 pairs of 13 clips, states: tracked, cmaes.spread: widths, sigma0 0.25; its
   # std ends at 0.18 w in every coordinate) at scale 1: walk 38.3 mm, run 0/2 (12 of 25), kick 26,
   # jump 37.
-  pseudo_gt: cmaes
+  pseudo_gt: cmaes         # `mocon prior-data --pseudo-gt` overrides it; the shipped weights: beam
   tracking:                # "tracked": each clip tracked once with the default sampler
     num_samples: 1000      # N
     num_saved: 20          # K
     seed: 0
-    max_frames: 0          # 0: the whole clip
+    max_frames: 150        # 0: the whole clip (150: 5 s of the 30-s Boxing_Toes capture)
     threads: 2             # simulator threads of the tracking
   shard_size: 16           # pairs per npz shard (one worker job; one batched CMA-ES run)
   noise:                   # std of the Gaussian noise added to the interpolated state at t-1
@@ -79,11 +79,21 @@ train:
 
 # Use as a sampler of the tracker.
 sampler:
-  # Multiplies the encoder's sigma when drawing corrections. In one frame 4 is best (held-apart kick/jump
-  # pairs, best L_sam of 50 draws: x1 1.45, x2 1.28, x4 1.27, x8 1.30), but whole-clip tracking needs the
-  # exploration (N=200, K=10; experiments/prior_vs_samplers.py and the note of issue 6): at x4 walk 0/5,
-  # kick 0/10, jump 0/10 (falls at frame ~20); x12 2/3, 2/3, 2/3; x20 kick 3/3, jump 3/3; x30 walk 3/3.
-  sigma_scale: 20.0
+  # Multiplies the encoder's sigma when drawing corrections: the learnt sigma (issue 14: at most 2).
+  # The shipped weights (beam pseudo ground truth, scripts/train_default_prior.sh), KL-only prior,
+  # K=20, 2 trials (bench/prior_efficiency.py --budgets 200 1000 --samplers kl uniform --sigma-scale 1;
+  # success, MPJPE mm or frames reached): walk 2/2 22.2 / 18.7 at N=200 / 1000 against uniform's 30.2 /
+  # 20.3; run 2/2 49.5 / 53.6 against 49.9 / 50.1; the held-apart kick 0/2 (27 / 31 of 47 frames)
+  # against 1/2 (38) / 0/2 (28); the held-apart jump 0/2 (44 / 34 of 54) against 0/2 (38 / 32). (The
+  # earlier weights, CMA-ES pseudo ground truth of one frame, needed 20: at 4 they fell at frame ~20.)
+  sigma_scale: 1.0
+  # For a reference fitted to 2D keypoints (mocon capture, make demo), as control.yaml's fitted uniform
+  # box is half the clean one: make demo, `mocon demo --trials 1 --seed S --sampler prior --prior
+  # prior_kl.pt`, S = 0-7, means (MPJPE / PA-MPJPE / e_S / e_fz mm against the truth, foot skating; 8 of
+  # 8 tracked): scale 1 49.39 / 41.13 / 6.53 / 20.99, 0.88; 0.5 49.87 / 40.45 / 6.53 / 16.78, 0.76;
+  # uniform at its fitted settings 49.35 / 40.24 / 6.87 / 23.28, 0.87; the fit 50.64 / 41.44 / 8.48 /
+  # 25.49, 1.00.
+  fitted_sigma_scale: 0.5
   # Share of each start state's draws taken from the uniform sampler's box U(-w, w) instead of the
   # encoder's Gaussian (mocon.prior.sampler): a mixture with an exploration share.
   explore: 0.0

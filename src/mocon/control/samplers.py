@@ -301,10 +301,13 @@ class ZeroSampler(Sampler):
 SAMPLERS = ("uniform", "gaussian", "cmaes", "none")
 
 
-def default_sampler() -> str:
-    """The name of the sampler ``mocon track``, ``capture`` and ``demo`` use when none is given
-    (``control.yaml`` ``default_sampler``)."""
-    return str(config.load("control")["default_sampler"])
+def default_sampler(fitted: bool = False) -> str:
+    """The name of the sampler ``mocon track`` uses when none is given (``control.yaml``
+    ``default_sampler``); ``fitted``: for a reference fitted from 2D keypoints, the one ``mocon capture``
+    and ``demo`` use (``fitted.default_sampler``; it may be ``prior``, which ``mocon.prior`` provides)."""
+    c = config.load("control")
+    name = (c.get("fitted") or {}).get("default_sampler") if fitted else None
+    return str(name or c["default_sampler"])
 
 
 def fitted_config(c: dict[str, Any], section: str) -> dict[str, Any]:

@@ -207,7 +207,8 @@ def _sampler(method: Method, opts: EvalOptions):
     if method.sampler == "prior":
         from mocon.prior.sampler import PriorSampler
 
-        return PriorSampler(kl_weights(opts)[0] if method.prior == "kl" else opts.prior)
+        return PriorSampler(kl_weights(opts)[0] if method.prior == "kl" else opts.prior,
+                            fitted=method.reference != "gt")
     from mocon.control.samplers import make_sampler
 
     return make_sampler(method.sampler, fitted=method.reference != "gt")

@@ -161,7 +161,7 @@ def _sampler(opts: CaptureOptions, fitted: bool):
     if opts.sampler == "prior":
         from mocon.prior.sampler import PriorSampler
 
-        return PriorSampler(opts.prior)
+        return PriorSampler(opts.prior, fitted=fitted)
     from mocon.control.samplers import make_sampler
 
     return make_sampler(opts.sampler, fitted=fitted)
@@ -189,11 +189,11 @@ def capture(
     from mocon.viz.report import metrics_row
 
     opts = replace(opts or CaptureOptions())
-    if opts.sampler is None:
-        opts.sampler = default_sampler()
     src, out = Path(source), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     reference, track, camera, video = make_reference(src, out, opts)
+    if opts.sampler is None:  # a reference fitted to keypoints has its own default
+        opts.sampler = default_sampler(fitted=track is not None)
     body, reference = _body_for(reference, opts)
 
     kp = None

@@ -45,6 +45,7 @@ class PriorSampler(Sampler):
         sigma_scale: float | None = None,
         target_lead: float | None = None,
         explore: float | None = None,
+        fitted: bool = False,
     ):
         if isinstance(weights, Prior):
             self.model = weights
@@ -54,11 +55,14 @@ class PriorSampler(Sampler):
                 raise MoconError(f"{path}: no such prior weights file")
             self.model = Prior.load(path)
         self.model.eval()
-        scale = config.load("prior")["sampler"]["sigma_scale"] if sigma_scale is None else sigma_scale
+        cfg = config.load("prior")["sampler"]
+        if sigma_scale is None:  # a reference fitted to 2D keypoints is tracked at its own scale
+            sigma_scale = cfg["fitted_sigma_scale" if fitted else "sigma_scale"]
+        scale = sigma_scale
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"prior sampler: sigma scale must be positive, got {scale}")
         self.sigma_scale = float(scale)
-        share = config.load("prior")["sampler"].get("explore", 0.0) if explore is None else explore
+        share = cfg.get("explore", 0.0) if explore is None else explore
         if not (np.isfinite(share) and 0.0 <= share < 1.0):
             raise MoconError(f"prior sampler: exploration share must be in [0, 1), got {share}")
         self.explore = float(share)
