@@ -17,7 +17,7 @@ from mocon.pipeline.capture import CaptureOptions, CaptureResult
 
 Sampler = Annotated[str | None, typer.Option(
     help="prior | cmaes | gaussian | uniform | none (pure PD); default: control.yaml's "
-         "fitted.default_sampler (the prior) for a reference fitted to keypoints, else default_sampler.")]
+         "fitted.default_sampler for a reference fitted to keypoints, else default_sampler.")]
 Prior = Annotated[Path | None, typer.Option(help="Prior weights (default: the shipped ones).")]
 N = Annotated[int | None, typer.Option("-n", help="Samples per frame N (default 1000).")]
 K = Annotated[int | None, typer.Option("-k", help="Saved states K (default 20).")]
@@ -90,8 +90,9 @@ def demo(
 ) -> None:  # fmt: skip
     """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end.
 
-    The demo tracks with the shipped neural prior, the paper's method (``control.yaml``
-    ``fitted.default_sampler``); ``--sampler uniform`` (or gaussian, cmaes) picks a baseline. It runs
+    The demo tracks with the default sampler of a fitted reference (``control.yaml``
+    ``fitted.default_sampler``, uniform); ``--sampler prior`` runs the paper's method with the shipped
+    prior. It runs
     two trials (seeds 0 and 1) and keeps the best successful one (a trial that falls is reported by
     ``success_rate``; at N=1000, K=20 both track this fitted walk to its end).
     """
