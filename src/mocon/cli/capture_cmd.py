@@ -90,9 +90,8 @@ def demo(
 ) -> None:  # fmt: skip
     """The embedded default: a DeepMimic clip seen by a virtual camera, captured end to end.
 
-    The demo tracks with the default sampler of a fitted reference (``control.yaml``
-    ``fitted.default_sampler``, uniform); ``--sampler prior`` runs the paper's method with the shipped
-    prior. It runs
+    The demo tracks with the shipped neural prior, the paper's method (``control.yaml``
+    ``fitted.default_sampler``); ``--sampler uniform`` (or gaussian, cmaes) picks a baseline. It runs
     two trials (seeds 0 and 1) and keeps the best successful one (a trial that falls is reported by
     ``success_rate``; at N=1000, K=20 both track this fitted walk to its end).
     """

@@ -113,14 +113,14 @@ smooth_fitted_depth: 0.4
 # (bench/fidelity.py, uniform, N=1000, K=20, 2 trials, both: walk 20.3 -> 28.9 mm, e_S 7.48 -> 5.78,
 # skating 0.91 -> 0.73; run 2/2 50.1 mm -> 0/2, 14 of 25 frames): without keypoints the search needs
 # the whole box.
-# The sampler of such a reference when none is asked for (mocon capture, make demo): uniform, or the
-# neural prior ("prior", at prior.yaml's sampler.fitted_sigma_scale). make demo's eight seeds (`mocon demo
-# --trials 1 --seed S`, S = 0-7; MPJPE / PA-MPJPE / e_S / e_fz mm, skating): prior 49.87 / 40.45 / 6.53
-# / 16.78, 0.76 (per seed 46.8-55.3) against uniform 49.35 / 40.24 / 6.87 / 23.28, 0.87 (46.6-51.6):
-# better feet, the same MPJPE within the seeds' spread, but a wider spread, and `make demo` (seeds 0
-# and 1, the prior's two worst) gave 52.7 mm against its fit's 50.6 (uniform: 48.1). Uniform stays.
+# The sampler of such a reference when none is asked for (mocon capture, make demo): the neural prior
+# (at prior.yaml's sampler.fitted_sigma_scale and fitted_explore). make demo's eight seeds (`mocon demo
+# --trials 1 --seed S`, S = 0-7; MPJPE / PA-MPJPE / e_S / e_fz mm, skating, per-seed MPJPE): uniform
+# 49.35 / 40.24 / 6.87 / 23.28, 0.87 (46.6-51.6); prior 49.87 / 40.45 / 6.53 / 16.78, 0.76 (46.8-55.3;
+# `make demo`'s seeds 0 and 1 its two worst, 52.7 mm against the fit's 50.6); prior with a quarter of
+# the draws from the uniform box 49.40 / 40.29 / 6.50 / 16.05, 0.83 (47.8-50.8).
 fitted:
-  default_sampler: uniform
+  default_sampler: prior
   weights:
     dyn_joints: 0.1
   samplers:

@@ -95,5 +95,9 @@ sampler:
   # 25.49, 1.00.
   fitted_sigma_scale: 0.5
   # Share of each start state's draws taken from the uniform sampler's box U(-w, w) instead of the
-  # encoder's Gaussian (mocon.prior.sampler): a mixture with an exploration share.
+  # encoder's Gaussian (mocon.prior.sampler): a mixture with an exploration share. Not measured on clean
+  # clips (0 there). For a fitted reference (make demo's eight seeds as above, fitted_sigma_scale 0.5):
+  # 0 49.87 / 40.45 / 6.53 / 16.78, 0.76 (per seed 46.8-55.3); 0.25 49.40 / 40.29 / 6.50 / 16.05, 0.83
+  # (47.8-50.8): the spread of the uniform sampler's seeds (46.6-51.6) or less, its MPJPE.
   explore: 0.0
+  fitted_explore: 0.25

@@ -1,13 +1,12 @@
 """The trained distribution prior as a sampler of the tracker (paper, "Motion capture with neural
 motion control"): for each saved start state the encoder regresses ``(mu, sigma)`` of the correction
 from (state, reference pose) and ``n`` corrections are drawn from that Gaussian, clipped to the
-correction bounds. With an exploration share ``explore`` (``prior.yaml`` ``sampler.explore``), that share
-of each start state's draws comes instead from the uniform sampler's box ``U(-w, w)`` (``w``:
-:func:`mocon.control.samplers.sampling_widths`): a mixture ``(1 - e) N(mu, sigma) + e U(-w, w)`` that
-keeps some proposals away from a mean the prior got wrong (a motion it never saw). One round per frame;
-no adaptation. Implements
-:class:`mocon.control.samplers.Sampler`; the caller hands it to the tracker (``control`` never imports
-``prior``).
+correction bounds. With an exploration share ``e`` (``prior.yaml`` ``sampler.explore``;
+``fitted_explore`` for a reference fitted to keypoints) that share of each start state's draws comes
+instead from the uniform sampler's box ``U(-w, w)`` (``w``: :func:`mocon.control.samplers.sampling_widths`):
+a mixture ``(1 - e) N(mu, sigma) + e U(-w, w)`` that keeps some proposals away from a mean the prior
+got wrong. One round per frame; no adaptation. Implements :class:`mocon.control.samplers.Sampler`; the
+caller hands it to the tracker (``control`` never imports ``prior``).
 """
 
 from __future__ import annotations
@@ -62,7 +61,7 @@ class PriorSampler(Sampler):
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"prior sampler: sigma scale must be positive, got {scale}")
         self.sigma_scale = float(scale)
-        share = cfg.get("explore", 0.0) if explore is None else explore
+        share = cfg["fitted_explore" if fitted else "explore"] if explore is None else explore
         if not (np.isfinite(share) and 0.0 <= share < 1.0):
             raise MoconError(f"prior sampler: exploration share must be in [0, 1), got {share}")
         self.explore = float(share)
