@@ -24,12 +24,20 @@ def is_motion_file(ref: str | os.PathLike[str]) -> bool:
     return p.is_file() or p.suffix == ".npz"
 
 
+def _motion_file(ref: str | os.PathLike[str]) -> Path | None:
+    """The motion file ``ref`` names (an error when it does not exist), or None for a clip name."""
+    if not is_motion_file(ref):
+        return None
+    if not Path(ref).is_file():
+        raise MoconError(f"{ref}: no such motion file")
+    return Path(ref)
+
+
 def reference_name(ref: str | os.PathLike[str]) -> str:
     """A short name for ``ref``: the clip's name or the file's stem; an error when it names neither."""
-    if is_motion_file(ref):
-        if not Path(ref).is_file():
-            raise MoconError(f"{ref}: no such motion file")
-        return Path(ref).stem
+    path = _motion_file(ref)
+    if path is not None:
+        return path.stem
     from mocon.formats.deepmimic import read_clip
 
     return read_clip(ref).name
@@ -38,10 +46,9 @@ def reference_name(ref: str | os.PathLike[str]) -> str:
 def load_reference(ref: str | os.PathLike[str], fps: float | None = None, body: Any = None) -> Motion:
     """The motion ``ref`` names (module text) at ``fps``; None: a file at its own rate, a clip at
     :data:`CLIP_FPS`. A DeepMimic clip is retargeted onto ``body`` (default the FreeBody model)."""
-    if is_motion_file(ref):
-        if not Path(ref).is_file():
-            raise MoconError(f"{ref}: no such motion file")
-        motion = Motion.load(ref)
+    path = _motion_file(ref)
+    if path is not None:
+        motion = Motion.load(path)
         return motion if fps is None or abs(motion.fps - fps) < 1e-9 else motion.resample(fps)
     from mocon.formats.deepmimic import is_clip, load_deepmimic
 

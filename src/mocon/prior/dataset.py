@@ -62,9 +62,14 @@ from mocon.distribute import DONE, Job, Where, run_jobs
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.formats.reference import is_motion_file, load_reference, reference_name
-from mocon.sim.state import Q_DIM
+from mocon.sim.state import Q_DIM, STATE_DIM
 
 PSEUDO_GT = ("cmaes", "beam")
+# per-pair shapes of what beam_pairs gathers from a track
+BEAM_SHAPES: dict[str, tuple[int, ...]] = {
+    "state": (STATE_DIM,), "ref_state": (STATE_DIM,), "base": (NUM_ACTUATED_DOF,), "mu": (NUM_ACTUATED_DOF,),
+    "std": (NUM_ACTUATED_DOF,), "best": (NUM_ACTUATED_DOF,), "best_loss": (), "frame": (),
+}  # fmt: skip
 SHARD_KEYS = (
     "state", "ref_state", "base", "ref_joints", "mu", "std", "best", "zero_loss", "best_loss", "mean_loss",
     "clip", "frame",
@@ -370,26 +375,19 @@ def beam_pairs(tracker: Any, seed: int, min_std: float) -> tuple[dict[str, np.nd
     kept: dict[str, Any] = {}
     result = tracker.run_trial(seed, checkpoint=lambda st: kept.__setitem__("beams", st.beams))
     beams = kept.get("beams", [])
-    rows: dict[str, list[np.ndarray]] = {k: [] for k in ("state", "ref_state", "base", "mu", "std", "best",
-                                                          "best_loss", "frame")}  # fmt: skip
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in BEAM_SHAPES}
     for t in range(1, len(beams)):
         b, prev = beams[t], beams[t - 1]
+        k = len(b.parents)
         mu = np.where(free, b.corrections.mean(axis=0), 0.0)
         std = np.where(free, np.maximum(b.corrections.std(axis=0), min_std), min_std)
-        for i, parent in enumerate(b.parents):
-            rows["state"].append(prev.states[parent])
-            rows["ref_state"].append(tracker.ref_states[t])
-            rows["base"].append(tracker.base_targets[t])
-            rows["mu"].append(mu)
-            rows["std"].append(std)
-            rows["best"].append(b.corrections[i])
-            rows["best_loss"].append(np.asarray(b.losses[i]))
-            rows["frame"].append(np.asarray(t))
-    arrays = {k: np.asarray(v, dtype=np.float64 if k != "frame" else np.int64) for k, v in rows.items()}
-    if not rows["frame"]:
-        arrays = {k: np.zeros((0, *shape)) for k, shape in (("state", (114,)), ("ref_state", (114,)),
-                  ("base", (NUM_ACTUATED_DOF,)), ("mu", (NUM_ACTUATED_DOF,)), ("std", (NUM_ACTUATED_DOF,)),
-                  ("best", (NUM_ACTUATED_DOF,)), ("best_loss", ()), ("frame", ()))}  # fmt: skip
+        block = {"state": prev.states[b.parents], "ref_state": tracker.ref_states[t],
+                 "base": tracker.base_targets[t], "mu": mu, "std": std, "best": b.corrections,
+                 "best_loss": b.losses, "frame": t}  # fmt: skip
+        for key, value in block.items():
+            parts[key].append(np.broadcast_to(value, (k, *BEAM_SHAPES[key])))
+    arrays = {k: np.concatenate(v) if v else np.zeros((0, *BEAM_SHAPES[k])) for k, v in parts.items()}
+    arrays["frame"] = arrays["frame"].astype(np.int64)
     return arrays, result.success, result.frames_done
 
 
@@ -484,14 +482,7 @@ def write_dataset(
             i, chosen[start : start + size], int(seed), ds, None if tracks is None else str(tracks)
         )
         jobs.append(Job(path.stem, run_shard, (shard,), {"path": path}, outputs=("path",)))
-    outcomes = run_jobs(jobs, where or Where(), out, skipped=skipped, desc="prior-data shards",
-                        progress=progress)  # fmt: skip
-    failed = [o for o in outcomes if o.status != DONE]
-    if failed:
-        first = failed[0]
-        raise MoconError(f"{out}: {len(failed)} of {len(jobs)} shards failed ({first.name}: {first.error}); "
-                         "rerun to resume")  # fmt: skip
-    stats = [o.value for o in outcomes]
+    stats = _run_shard_jobs(jobs, out, where, skipped, "shards", progress)
     return {
         "done": len(jobs),
         "skipped": skipped,
@@ -499,6 +490,19 @@ def write_dataset(
         "zero_loss": float(np.mean([s["zero"] for s in stats])) if stats else float("nan"),
         "best_loss": float(np.mean([s["best"] for s in stats])) if stats else float("nan"),
     }
+
+
+def _run_shard_jobs(jobs: list[Job], out: Path, where: Where | None, skipped: int, what: str,
+                    progress: bool) -> list[dict[str, float]]:  # fmt: skip
+    """Run the jobs ``where`` says; their summaries, or an error naming the first that failed."""
+    outcomes = run_jobs(jobs, where or Where(), out, skipped=skipped, desc=f"prior-data {what}",
+                        progress=progress)  # fmt: skip
+    failed = [o for o in outcomes if o.status != DONE]
+    if failed:
+        first = failed[0]
+        raise MoconError(f"{out}: {len(failed)} of {len(jobs)} {what} failed ({first.name}: {first.error}); "
+                         "rerun to resume")  # fmt: skip
+    return [o.value for o in outcomes]
 
 
 def _write_beam_shards(clips: Sequence[str], out: Path, seed: int, ds: dict[str, Any], where: Where | None,
@@ -512,14 +516,7 @@ def _write_beam_shards(clips: Sequence[str], out: Path, seed: int, ds: dict[str,
             continue
         jobs.append(Job(path.stem, run_beam_shard, (BeamJob(i, clip, seed, ds),), {"path": path},
                         outputs=("path",)))  # fmt: skip
-    outcomes = run_jobs(jobs, where or Where(), out, skipped=skipped, desc="prior-data clips",
-                        progress=progress)  # fmt: skip
-    failed = [o for o in outcomes if o.status != DONE]
-    if failed:
-        first = failed[0]
-        raise MoconError(f"{out}: {len(failed)} of {len(jobs)} clips failed ({first.name}: {first.error}); "
-                         "rerun to resume")  # fmt: skip
-    stats = [o.value for o in outcomes]
+    stats = _run_shard_jobs(jobs, out, where, skipped, "clips", progress)
     return {
         "done": len(jobs),
         "skipped": skipped,
