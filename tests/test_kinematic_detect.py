@@ -93,27 +93,50 @@ def test_detect_image(tmp_path, capsys, name, size, x_range):
     assert x_range[0] <= kp[:, 0].min() and kp[:, 0].max() <= x_range[1]
 
 
+def _leg_colour(rgb: np.ndarray, kp: np.ndarray) -> np.ndarray:
+    """Median CIELAB (OpenCV's 8-bit scale, a and b centred on 0) of the pixels at the thighs' and
+    shanks' midpoints and the knees."""
+    import cv2
+
+    pts = [kp[K[j]] for j in ("left_knee", "right_knee")]
+    for side in ("left", "right"):
+        hip, knee, ankle = f"{side}_hip", f"{side}_knee", f"{side}_ankle"
+        pts += [(kp[K[hip]] + kp[K[knee]]) / 2, (kp[K[knee]] + kp[K[ankle]]) / 2]
+    xy = np.round(np.array(pts)[:, :2]).astype(int)
+    px = rgb[xy[:, 1], xy[:, 0]][None].astype(np.uint8)
+    return np.median(cv2.cvtColor(px, cv2.COLOR_RGB2LAB)[0].astype(float), axis=0) - (0, 128, 128)
+
+
 def test_detect_video(tmp_path):
+    from mocon.viz.render import read_video
+
     out = tmp_path / "kp.json"
     video = _sample("vtest.avi", tmp_path)
-    assert main(["detect", str(video), "-o", str(out), "--max-frames", "30", "--no-progress"]) == 0
+    assert main(["detect", str(video), "-o", str(out), "--max-frames", "56", "--no-progress"]) == 0
     track = read_kp_json(out)
-    assert track.num_frames == 30 and track.fps == 10.0 and (track.width, track.height) == (768, 576)
+    assert track.num_frames == 56 and track.fps == 10.0 and (track.width, track.height) == (768, 576)
     conf = track.keypoints[..., 2]
     seen = (conf > 0).any(axis=1)
     # the pedestrians are small: found through the tiled search; the one followed is hidden behind the
-    # lamp-post sign for a few frames (~19-22), which then have no person
-    assert seen.sum() >= 24, seen
-    assert not seen[19:23].all(), seen
+    # lamp-post sign (~19-22), then crossed by a man in dark trousers (~23-40) with whom they stop:
+    # no person there, and found again when the two stand apart
+    assert seen[:18].all(), seen
+    assert not seen[19:23].any(), seen
+    assert seen[46:56].sum() >= 5, seen
     for kp in track.keypoints[seen]:
         _check_person(kp, 768, 576, min_confident=12)
-    # The person found first is followed throughout: their keypoint centre moves at walking pace (~5-8
-    # px per frame here), also across the frames they were hidden. Before the track waited for them,
-    # it took the man standing ~60 px beside the sign at frame 19.
+    # The person found first (in blue jeans) is followed throughout: their keypoint centre moves at
+    # walking pace (~5-8 px per frame here), also across the frames they were hidden, and every frame
+    # with a person has the jeans under its leg keypoints (the man who crosses them wears black: with
+    # the position gate alone the track took him at frames 23-35, and then a pedestrian in jeans 200 px
+    # to the right who enters at frame 36; where BlazePose's legs spanned both, one leg was black).
     frames = np.flatnonzero(seen)
     centre = np.array([kp[kp[:, 2] > 0.5, :2].mean(axis=0) for kp in track.keypoints[seen]])
     steps = np.linalg.norm(np.diff(centre, axis=0), axis=1) / np.diff(frames)
     assert (steps < 10).all(), steps
+    rgb = [f for _, f in zip(range(56), read_video(video), strict=False)]
+    legs = np.array([_leg_colour(rgb[i], track.keypoints[i]) for i in frames])
+    assert (legs[:, 2] < -8).all(), np.round(legs, 1)  # blue (CIELAB b < 0), not black or grey
 
 
 def test_detect_folder_of_images(tmp_path):

@@ -11,15 +11,21 @@ image) has no person at full size, square tiles of half the short side, overlapp
 searched and the person found with the highest mean confidence is taken. In a video that person is then
 followed in a square window around them (2.5 times their bounding box, at least half the short side),
 re-centred every frame, with BlazePose in tracking mode (``static_image_mode=False``,
-``smooth_landmarks=True``) on the window. When they are lost (hidden behind something, or BlazePose
-lets go), the next frames search again but keep only a person whose centre is within
-:data:`REACQUIRE_GATE` of the lost one's bounding-box side from where they would be, walking on at
-their last velocity (``c_pred = c_last + v (n + 1)`` after ``n`` frames without them; ``v`` smoothed
-over the frames they were followed); frames where no such person is found have no person. Only after
-:data:`REACQUIRE_SECONDS` without them may the track take whoever is found (on opencv-doc's
-``vtest.avi`` the walker hidden behind the lamp-post sign at frame 18 was replaced by the man standing
-60 px beside it, and later by a third pedestrian). Images are processed independently
-(``static_image_mode=True``).
+``smooth_landmarks=True``) on the window. Who is followed is also told by how they look: the median
+CIELAB colour of their torso and of their legs under the keypoints (:func:`_appearance`, a running
+mean); a detection whose torso or legs differ by more than :data:`APPEARANCE_GATE`, or whose legs
+cannot be seen, is not them. When they are lost (hidden behind something, BlazePose lets go, or the
+window slides onto someone crossing in front), the next frames search again but keep only a person who
+looks like them and whose centre is within :data:`REACQUIRE_GATE` of the lost one's bounding-box side
+from where they would be, walking on at their last velocity (``c_pred = c_last + v (n + 1)`` after
+``n`` frames without them; ``v`` smoothed over the frames they were followed), a circle growing by
+:data:`GATE_GROWTH` sides per second; frames where no such person is found have no person. Only after
+:data:`REACQUIRE_SECONDS` without them may the track take whoever is found. On opencv-doc's
+``vtest.avi`` the walker is lost behind the lamp-post sign at frame 18 and then crossed by a man in
+dark trousers; with the position gate alone the track took the man (frames 23-35), with the appearance
+it has no person there (nor where BlazePose's legs span both of them) and finds the walker again in 9
+of frames 41-55 (and not the pedestrian in jeans who enters on the right at frame 36). Images are
+processed independently (``static_image_mode=True``).
 
 MediaPipe's C++ side (TensorFlow Lite, absl logging) writes INFO / W lines straight to file descriptor 2
 ("Created TensorFlow Lite XNNPACK delegate", "Feedback manager requires ...", "Using NORM_RECT ..."),
@@ -53,9 +59,20 @@ IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 BLAZEPOSE_TO_COCO17: tuple[int, ...] = (0, 2, 5, 7, 8, 11, 12, 13, 14, 15, 16, 23, 24, 25, 26, 27, 28)
 WINDOW_INPUT = 384  # side in pixels that a window or tile is resized to before BlazePose sees it
 WINDOW_SCALE = 2.5  # window side / the person's bounding-box side
-REACQUIRE_GATE = 0.5  # a lost person is found again within this many of their box sides of the prediction
-REACQUIRE_SECONDS = 1.0  # after this long without them, the track may take another person
+# A lost person is found again within REACQUIRE_GATE of their box sides of the prediction, a circle that
+# grows by GATE_GROWTH box sides per second they are missing (a walker covers about one body height a
+# second and may stop or turn); after REACQUIRE_SECONDS without them, the track may take anyone.
+REACQUIRE_GATE = 0.5
+GATE_GROWTH = 1.0
+REACQUIRE_SECONDS = 5.0
 VELOCITY_SMOOTHING = 0.5  # weight of the newest frame-to-frame centre step in the velocity estimate
+# Appearance (who is followed): the median CIELAB colour of the torso and of the legs under the keypoints.
+# A detection whose torso or legs differ from the person's by more than APPEARANCE_GATE (Delta E with
+# lightness at half weight) is someone else. On vtest.avi the walker's jeans are L 33-42, b -17..-20;
+# the dark-trousered man who crosses him L 0-22, b -1..-4 (Delta E 17-40 from the walker's), and the
+# walker after the crossing 8.6-13.6 from the template.
+APPEARANCE_GATE = 15.0
+APPEARANCE_SMOOTHING = 0.1  # weight of the newest matching frame in the appearance template
 
 
 def _backend() -> tuple[Any, Any]:
@@ -134,6 +151,49 @@ def _bbox(kp: np.ndarray, min_conf: float = 0.3) -> tuple[float, float, float] |
     return float((lo[0] + hi[0]) / 2), float((lo[1] + hi[1]) / 2), float(max(hi - lo))
 
 
+# COCO-17 keypoints outlining the torso (left/right shoulder, left/right hip) and each leg (hip, knee,
+# ankle), whose pixels describe a person's appearance
+_TORSO = (5, 6, 11, 12)
+_LEGS = ((11, 13, 15), (12, 14, 16))
+
+
+def _appearance(rgb: np.ndarray, kp: np.ndarray, min_conf: float = 0.3) -> np.ndarray:
+    """(3, 3) median CIELAB (L 0-100, a, b) of the torso (a 4 x 4 grid inside the shoulder-hip quad) and
+    of the left and the right leg (4 points along the thigh and 4 along the shank); a row is NaN where its
+    keypoints are not confident. Each leg on its own: a detection spanning two people often has one leg
+    on each."""
+    cv2 = _backend()[1]
+    pts, ok = kp[:, :2], kp[:, 2] > min_conf
+    g = np.linspace(0.15, 0.85, 4)
+    ls, rs, lh, rh = (pts[i] for i in _TORSO)
+    torso = [(1 - v) * ((1 - u) * ls + u * rs) + v * ((1 - u) * lh + u * rh) for u in g for v in g]
+    parts = [(all(ok[list(_TORSO)]), torso)]
+    for hip, knee, ankle in _LEGS:
+        along = [(1 - a) * pts[i] + a * pts[j] for i, j in ((hip, knee), (knee, ankle)) for a in g]
+        parts.append((all(ok[[hip, knee, ankle]]), along))
+    h, w = rgb.shape[:2]
+    out = np.full((len(parts), 3), np.nan)
+    for row, (visible, where) in enumerate(parts):
+        if not visible:
+            continue
+        xy = np.round(np.asarray(where)).astype(int)
+        px = rgb[np.clip(xy[:, 1], 0, h - 1), np.clip(xy[:, 0], 0, w - 1)][None].astype(np.uint8)
+        lab = cv2.cvtColor(np.ascontiguousarray(px), cv2.COLOR_RGB2LAB)[0].astype(np.float64)
+        out[row] = np.median(lab, axis=0) * (100 / 255, 1, 1) - (0, 128, 128)
+    return out
+
+
+def _appearance_distance(a: np.ndarray, look: np.ndarray) -> float:
+    """The largest Delta E (lightness at half weight: shade and lighting change it most) of ``a`` from
+    the template ``look`` over the parts the template has; inf when ``a`` lacks one of them (a torso
+    without its legs cannot tell two people in dark coats apart); 0 when the template has none."""
+    known = np.isfinite(look).all(axis=1)
+    if not np.isfinite(a[known]).all():
+        return math.inf
+    d = np.linalg.norm((a[known] - look[known]) * (0.5, 1.0, 1.0), axis=1)
+    return float(d.max()) if len(d) else 0.0
+
+
 @dataclass
 class _Window:
     x0: int
@@ -180,6 +240,10 @@ class _Detector:
         self._vel = np.zeros(2)
         self._missed = 0
         self._patience = max(1, math.ceil(REACQUIRE_SECONDS * fps))
+        self._fps = fps
+        # their appearance (:func:`_appearance`, a running mean over the frames that matched it), asked
+        # of any detection while they are followed or looked for
+        self._look: np.ndarray | None = None
 
     def _pose(self, static: bool) -> Any:
         return self.mp.solutions.pose.Pose(
@@ -208,15 +272,22 @@ class _Detector:
             return None
         return _landmarks_to_coco(res.pose_landmarks, win.x0, win.y0, win.side, win.side)
 
-    def search(self, rgb: np.ndarray, near: tuple[float, float, float] | None = None) -> np.ndarray | None:
+    def search(
+        self, rgb: np.ndarray, near: tuple[float, float, float] | None = None, look: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """The person in the full frame, else the most confident one over the tiles (static mode).
 
-        ``near`` (x, y, gate): only a person whose bounding-box centre is within ``gate`` pixels of (x, y).
+        ``near`` (x, y, gate): only a person whose bounding-box centre is within ``gate`` pixels of (x, y);
+        ``look``: only one whose appearance is within :data:`APPEARANCE_GATE` of it.
         """
 
         def ok(kp: np.ndarray | None) -> bool:
-            if kp is None or near is None:
-                return kp is not None
+            if kp is None:
+                return False
+            if not self._looks_like(rgb, kp, look):
+                return False
+            if near is None:
+                return True
             box = _bbox(kp)
             return box is not None and math.hypot(box[0] - near[0], box[1] - near[1]) <= near[2]
 
@@ -247,12 +318,14 @@ class _Detector:
         if not self.tracking:
             return self.search(rgb)
         h, w = rgb.shape[:2]
+        look = self._look if self._following else None
         if self._win is not None:
             kp = self._run(self._track, rgb, self._win)
-            if kp is not None and self._follow(kp, w, h):
-                return self._seen(kp)
+            # the window may slide onto someone crossing in front: then the person is lost
+            if kp is not None and self._looks_like(rgb, kp, look) and self._follow(kp, w, h):
+                return self._seen(kp, rgb)
             self._lost()
-        kp = self.search(rgb, self._prediction())
+        kp = self.search(rgb, self._prediction(), look)
         if kp is None:
             self._missed += 1
             return None
@@ -260,10 +333,15 @@ class _Detector:
         if self._follow(kp, w, h):
             self._track = self._pose(static=False)
             seeded = self._run(self._track, rgb, self._win)
-            if seeded is not None and self._follow(seeded, w, h):
-                return self._seen(seeded)
+            if seeded is not None and self._looks_like(rgb, seeded, look) and self._follow(seeded, w, h):
+                return self._seen(seeded, rgb)
             self._lost()
-        return self._seen(kp)
+        return self._seen(kp, rgb)
+
+    @staticmethod
+    def _looks_like(rgb: np.ndarray, kp: np.ndarray, look: np.ndarray | None) -> bool:
+        """Whether ``kp`` is the person of appearance ``look`` (anyone when ``look`` is None)."""
+        return look is None or _appearance_distance(_appearance(rgb, kp), look) <= APPEARANCE_GATE
 
     @property
     def _following(self) -> bool:
@@ -277,11 +355,22 @@ class _Detector:
             return None
         x, y, side = self._last
         step = self._vel * (self._missed + 1)
-        return x + float(step[0]), y + float(step[1]), REACQUIRE_GATE * side
+        gate = (REACQUIRE_GATE + GATE_GROWTH * (self._missed + 1) / self._fps) * side
+        return x + float(step[0]), y + float(step[1]), gate
 
-    def _seen(self, kp: np.ndarray) -> np.ndarray:
-        """Remember where the person followed is (and how fast they move); returns ``kp``."""
+    def _seen(self, kp: np.ndarray, rgb: np.ndarray) -> np.ndarray:
+        """Remember where the person followed is, how fast they move and how they look; returns ``kp``."""
         box = _bbox(kp)
+        look = _appearance(rgb, kp)
+        if self._look is None or not self._following:
+            self._look = look
+        else:  # parts not seen before are taken as they are, the others averaged in
+            seen = np.isfinite(look)
+            self._look = np.where(
+                seen & np.isfinite(self._look),
+                (1 - APPEARANCE_SMOOTHING) * self._look + APPEARANCE_SMOOTHING * look,
+                np.where(seen, look, self._look),
+            )
         if box is not None:
             if self._last is not None and self._following:
                 step = (np.array(box[:2]) - np.array(self._last[:2])) / (self._missed + 1)
