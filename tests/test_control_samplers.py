@@ -59,6 +59,41 @@ def test_width_samplers_are_symmetric_and_stay_within_bounds(cls):
     assert r.shape == (2, 51) and (r >= lo - 1e-12).all() and (r <= hi + 1e-12).all()
 
 
+def test_correlated_corrections_move_less_per_frame_with_the_same_spread():
+    """AR(1): draws centre on rho x the parent's correction with sqrt(1 - rho^2) of the spread, so a path
+    keeps the box's stationary spread while its frame-to-frame change shrinks."""
+    w = sampling_widths()
+    free = w > 0
+    rho = 0.9
+    s = UniformSampler(scale=0.5, correlation=rho)
+    prev = np.where(free, 0.3 * s.spread, 0.0)[None]  # one start state, inside the box
+    ref = ReferenceFrame(index=1, pose=np.zeros(51), state=np.zeros(114), previous=prev)
+    x = s.propose(np.zeros((1, 114)), ref, 4000, np.random.default_rng(0))[0]
+    np.testing.assert_allclose(x.mean(axis=0)[free], rho * prev[0, free], atol=0.01)
+    # uniform innovation on +-sqrt(1 - rho^2) * spread: std = that / sqrt(3)
+    inner = free & (np.abs(prev[0]) + s.spread <= np.minimum(-s.lower, s.upper))
+    expected = np.sqrt(1 - rho**2) * s.spread[inner] / np.sqrt(3)
+    np.testing.assert_allclose(x.std(axis=0)[inner], expected, rtol=0.05)
+    # the first frame (no parent) draws around zero; a long path keeps the independent box's spread
+    first = s.propose(np.zeros((1, 114)), _ref(), 10, np.random.default_rng(1))[0]
+    assert np.abs(first.mean(axis=0)[free]).max() < 0.6 * s.spread.max()
+    rng, path = np.random.default_rng(2), [np.zeros((64, 51))]
+    for t in range(200):
+        r = ReferenceFrame(index=t, pose=np.zeros(51), state=np.zeros(114), previous=path[-1])
+        path.append(s.propose(np.zeros((64, 114)), r, 1, rng)[:, 0])
+    p = np.array(path[50:])  # (T, 64, 51) after the start-up
+    iid = UniformSampler(scale=0.5).propose(np.zeros((1, 114)), _ref(), 20000, np.random.default_rng(3))[0]
+    np.testing.assert_allclose(p.std(axis=(0, 1))[inner], iid.std(axis=0)[inner], rtol=0.1)
+    step = np.abs(np.diff(p, axis=0)).mean(axis=(0, 1))[inner]
+    iid_step = np.abs(np.diff(iid, axis=0)).mean(axis=0)[inner]
+    assert (step < 0.6 * iid_step).all()  # sqrt(2 (1 - rho)) = 0.45 of the independent change
+    with pytest.raises(MoconError, match="correlation"):
+        UniformSampler(scale=1.0, correlation=1.0)
+    with pytest.raises(MoconError, match="follow"):
+        GaussianSampler(scale=1.0, follow=True, correlation=0.5)
+    assert make_sampler("uniform", {"correlation": 0.7})._carry == 0.7
+
+
 def test_uniform_scale_shrinks_the_box():
     w = sampling_widths()
     x = UniformSampler(scale=0.1).propose(np.zeros((1, 114)), _ref(), 200, np.random.default_rng(0))

@@ -277,9 +277,19 @@ samplers:
     scale: 1.0
     follow: false         # centred on the correction that produced the start state (random walk;
                           # N=200, K=10, 1 trial: walk / jump lag grows 2x faster than with false)
+    # rho: dq_t = rho dq_t-1 + sqrt(1 - rho^2) U(-w, w) along each path (AR(1): the box's spread, a
+    # smaller change per frame). The tracked walk's stance feet slide at the friction cone (|f_t| / mu f_n
+    # = 1.00 at the median loaded contact, sliding and rolling together), mostly on one box corner, kicked
+    # by each frame's new random target; rho 0.9 halves that slip (walk seeds 0 / 1: 0.15 / 0.16 m/s
+    # against 0.38 / 0.32). Uniform, N=1000, K=20, 2 trials (bench/fidelity.py; success, MPJPE / W-MPJPE
+    # / e_S mm, skating; frames reached where 0/2), 0 -> 0.9: walk 2/2 20.3 / 73.3 / 7.48, 0.91 -> 2/2
+    # 25.0 / 61.4 / 5.72, 0.77; run 2/2 50.1 / 205.5 / 14.84 -> 0/2 (16 of 25); punch 2/2 30.2 -> 1/2
+    # 34.5; kick 0/2 (28 of 47) -> 1/2 88.5; jump 32 -> 36 of 54. Smoother feet, less room to recover: 0.
+    correlation: 0.0
   gaussian:               # fixed Gaussian, sigma = scale * w, clipped to the bounds
     scale: 0.5
     follow: true          # centred on the correction that produced the start state (random walk)
+    correlation: 0.0      # (excludes follow)
   cmaes:                  # Liu et al. 2015 / paper: (mu_w, lambda)-CMA-ES per frame and start state
     popsize: 6
     generations: 30

@@ -125,7 +125,15 @@ class _WidthSampler(Sampler):
     """A fixed distribution of per-coordinate spread ``scale * w`` (``w``: :func:`sampling_widths`),
     clipped to the correction bounds, centred on ``mu``: zero, or with ``follow`` the correction that
     produced the start state (a random walk of the corrections along the beam: an offset the PD target
-    needs over many frames, e.g. against the body's weight in a crouch, can build up beyond ``w``)."""
+    needs over many frames, e.g. against the body's weight in a crouch, can build up beyond ``w``).
+
+    With ``correlation`` rho in (0, 1) the corrections along a path are a first-order autoregression,
+
+        dq_t = rho dq_{t-1} + sqrt(1 - rho^2) eps_t,    eps_t of spread ``scale * w``,
+
+    whose stationary spread is that of the independent draws (rho = 0), but each frame's PD target moves
+    by only ``sqrt(2 (1 - rho))`` of it on average: a stance leg is not kicked to a new random target
+    30 times a second."""
 
     def __init__(
         self,
@@ -133,12 +141,20 @@ class _WidthSampler(Sampler):
         widths: np.ndarray | None = None,
         bounds: tuple[np.ndarray, np.ndarray] | None = None,
         follow: bool = False,
+        correlation: float = 0.0,
     ) -> None:
         if not (np.isfinite(scale) and scale > 0):
             raise MoconError(f"{self.name} sampler: 'scale' must be a positive number, got {scale}")
+        if not (np.isfinite(correlation) and 0.0 <= correlation < 1.0):
+            raise MoconError(f"{self.name} sampler: 'correlation' must be in [0, 1), got {correlation}")
+        if follow and correlation > 0:
+            raise MoconError(f"{self.name} sampler: 'follow' (a random walk) excludes 'correlation'")
         self.lower, self.upper = correction_bounds() if bounds is None else bounds
         self.spread = float(scale) * (sampling_widths() if widths is None else np.asarray(widths, float))
         self.follow = bool(follow)
+        # weight of the previous correction in the mean, and the innovation's share of the spread
+        self._carry = 1.0 if follow else float(correlation)
+        self._innovation = self.spread * (1.0 if follow else float(np.sqrt(1.0 - correlation**2)))
         self._mean: np.ndarray | None = None
 
     @abstractmethod
@@ -149,15 +165,15 @@ class _WidthSampler(Sampler):
         self._last_reference = reference
         k = states.shape[0]
         mean = np.zeros((k, 1, NUM_ACTUATED_DOF))
-        if self.follow and reference.previous is not None and len(reference.previous) == k:
-            mean = np.asarray(reference.previous, dtype=np.float64)[:, None, :]
+        if self._carry > 0 and reference.previous is not None and len(reference.previous) == k:
+            mean = self._carry * np.asarray(reference.previous, dtype=np.float64)[:, None, :]
         self._mean = mean
-        x = mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self.spread
+        x = mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self._innovation
         return np.clip(x, self.lower, self.upper)
 
     def redraw(self, state_index, rng):
         mean = 0.0 if self._mean is None else self._mean[np.asarray(state_index), 0]
-        x = mean + self._noise(rng, (len(state_index), NUM_ACTUATED_DOF)) * self.spread
+        x = mean + self._noise(rng, (len(state_index), NUM_ACTUATED_DOF)) * self._innovation
         return np.clip(x, self.lower, self.upper)
 
 
@@ -323,10 +339,13 @@ def make_sampler(name: str, overrides: dict[str, Any] | None = None, fitted: boo
     c = config.load("control")
     cfg = dict((fitted_config(c, "samplers") if fitted else c["samplers"]).get(name, {}))
     cfg.update(overrides or {})
-    if name == "uniform":
-        return UniformSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))
-    if name == "gaussian":
-        return GaussianSampler(scale=float(cfg["scale"]), follow=bool(cfg.get("follow", False)))
+    if name in ("uniform", "gaussian"):
+        cls = UniformSampler if name == "uniform" else GaussianSampler
+        return cls(
+            scale=float(cfg["scale"]),
+            follow=bool(cfg.get("follow", False)),
+            correlation=float(cfg.get("correlation", 0.0)),
+        )
     if name == "none":
         return ZeroSampler()
     if name == "cmaes":
