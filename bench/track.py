@@ -4,9 +4,11 @@ Baseline (measured in the same run): one ``Simulator.frame`` call simulating the
 candidates (1000 x 8 substeps) from K start states, i.e. the simulation alone. The ratio is the
 tracker's overhead (sampling, losses, selection; the selection's lookahead rolls 3K = 60 candidates on 6
 frames: ``uniform_greedy`` is the same sampler without it). The CMA-ES sampler simulates K * popsize *
-generations = 3600 candidates per frame (in 30 batched rounds) and is reported separately.
+generations = 3600 candidates per frame (in 30 batched rounds) and is reported separately. The neural
+prior (the shipped weights, at their learnt sigma) is timed at N and at ``--prior-n`` (200, the fifth of
+the paper's budget that Neural MoCon claims), both against the rollout of N candidates.
 
-    python bench/track.py [--frames 6] [--threads 2] [--cmaes]
+    python bench/track.py [--frames 6] [--threads 2] [--cmaes] [--prior-n 200]
 Last line: name=value pairs.
 """
 
@@ -23,6 +25,7 @@ from mocon.control.samplers import make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.motion import Motion
+from mocon.prior.sampler import PriorSampler
 
 
 def _time_frames(tr: Tracker, dyn: SimDynamics, ref: Motion, frames: int) -> tuple[float, float]:
@@ -48,6 +51,7 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=1000)
     ap.add_argument("--k", type=int, default=20)
     ap.add_argument("--cmaes", action="store_true", help="also time the CMA-ES sampler")
+    ap.add_argument("--prior-n", type=int, default=200, help="N of the prior's second row")
     a = ap.parse_args()
     dyn = SimDynamics.create(load_body_model("free"), nthread=a.threads)
     # the clip runs 6 frames past the timed ones, so that the lookahead of the last timed frame is whole
@@ -66,14 +70,16 @@ def main() -> None:
     rollout_s = (time.perf_counter() - t0) / a.frames
 
     results = {}
-    # label: (sampler, setting overrides); uniform_greedy selects without the lookahead (the paper's)
-    runs = {"uniform": ("uniform", {}), "uniform_greedy": ("uniform", {"lookahead_frames": 0})}
-    runs |= {name: (name, {}) for name in ["gaussian"] + (["cmaes"] if a.cmaes else [])}
-    for name, (sampler, overrides) in runs.items():
-        st = TrackSettings.from_config(num_samples=a.n, num_saved=a.k, max_restarts=0, **overrides)
-        tr = Tracker(dyn, make_sampler(sampler), st)
+    # label: (sampler, N, setting overrides); uniform_greedy selects without the lookahead (the paper's)
+    runs = {"uniform": ("uniform", a.n, {}), "uniform_greedy": ("uniform", a.n, {"lookahead_frames": 0})}
+    runs |= {name: (name, a.n, {}) for name in ["gaussian"] + (["cmaes"] if a.cmaes else [])}
+    runs |= {"prior": ("prior", a.n, {}), f"prior_n{a.prior_n}": ("prior", a.prior_n, {})}
+    for name, (sampler, n, overrides) in runs.items():
+        st = TrackSettings.from_config(num_samples=n, num_saved=a.k, max_restarts=0, **overrides)
+        smp = PriorSampler() if sampler == "prior" else make_sampler(sampler)
+        tr = Tracker(dyn, smp, st)
         spf, rpf = results[name] = _time_frames(tr, dyn, ref, a.frames)
-        print(f"{name}: {spf:.3f} s/frame, {rpf:.0f} rollouts/frame, frames={a.frames}")
+        print(f"{name}: {spf:.3f} s/frame, {rpf:.0f} rollouts/frame, N={n}, frames={a.frames}")
     dyn.close()
     print(f"rollout baseline: {rollout_s:.3f} s/frame ({a.n} candidates, {a.threads} threads)")
     pairs = [f"rollout_s_per_frame={rollout_s:.4f}"]
