@@ -53,11 +53,17 @@ def test_scene_sdf_of_the_ground_slab_is_the_exact_plane_and_other_meshes_are_sa
     stairs = SceneSDF.from_scene(terrain_mesh(st), bounds, resolution=9)
     sampled = SceneSDF.from_mesh(terrain_mesh(st), bounds=bounds, resolution=9)
     np.testing.assert_allclose(stairs.values, sampled.values)
-    edge = np.array([[9.5, -0.8, -0.4], [10.5, 1.6, 1.0]])  # past the 20 m slab's side at x = 10
-    far = SceneSDF.from_scene(plane_mesh(0.0), edge, resolution=9)
-    sampled = SceneSDF.from_mesh(plane_mesh(0.0), bounds=edge, resolution=9)
+    edge = np.array([[9.5, -0.8, -0.4], [10.5, 1.6, 1.0]])  # past a 20 m slab's side at x = 10
+    small = plane_mesh(0.0, size=20.0, thickness=20.0)
+    far = SceneSDF.from_scene(small, edge, resolution=9)
+    sampled = SceneSDF.from_mesh(small, bounds=edge, resolution=9)
     np.testing.assert_allclose(far.values, sampled.values)
     assert not np.allclose(far.values, SceneSDF.from_plane(edge, 0.0, resolution=9).values)
+    # the default ground is under a person 20 m from the origin (vtest.avi's walker from its estimated
+    # camera): there its SDF is the height above the plane
+    street = np.array([[18.0, 19.0, -0.7], [21.0, 22.0, 1.0]])
+    ground = SceneSDF.from_scene(plane_mesh(0.0), street, resolution=9)
+    np.testing.assert_allclose(ground.values, SceneSDF.from_plane(street, 0.0, resolution=9).values)
 
 
 def test_sampling_is_differentiable_and_extends_outside_the_box():

@@ -32,11 +32,14 @@ __all__ = [
 ]
 
 
-def plane_mesh(height: float = 0.0, size: float = 20.0, thickness: float = 20.0) -> trimesh.Trimesh:
-    """The ground as a ``size`` x ``size`` slab whose top face is at ``z = height``, as thick as it is
-    wide, so that its top is the nearest face (the half-space's signed distance,
+def plane_mesh(height: float = 0.0, size: float = 2000.0, thickness: float = 2000.0) -> trimesh.Trimesh:
+    """The ground as a ``size`` x ``size`` slab centred at the origin whose top face is at ``z = height``,
+    as thick as it is wide, so that its top is the nearest face (the half-space's signed distance,
     :meth:`mocon.kinematic.sdf.SceneSDF.from_scene`) on any box well inside its footprint, however deep
-    a poor early stage puts the feet (a jump's stage-3 feet reached 2 m below)."""
+    a poor early stage puts the feet (a jump's stage-3 feet reached 2 m below). Wide enough for any view:
+    an estimated camera stands at the origin, and on opencv-doc's vtest.avi the person walks 19-21 m
+    from it, off the 20 m slab this once was, where the SDF measured the distance to its side and the
+    contact and penetration terms held nothing (the fitted feet floated 8-28 cm)."""
     return Plane(z=height).to_trimesh(size=size, thickness=thickness)
 
 
