@@ -81,3 +81,14 @@ def test_geman_mcclure():
     assert torch.allclose(
         geman_mcclure(x, 0.02), torch.tensor([0.0, 0.5, 1.0], dtype=torch.float64), atol=1e-6
     )
+
+
+def test_stairs_floor_reaches_a_person_far_from_the_origin():
+    """The floor plane of a stairs terrain is under steps 20 m from the origin (as from an estimated
+    camera standing there): beside the flight the SDF is the height above it, not the distance to a
+    slab's side."""
+    st = Stairs(height=0.2, depth=0.3, count=3, width=3.0, origin=(20.0, 0.0, 0.0), yaw=np.pi / 2)
+    bounds = np.array([[19.2, -0.8, -0.4], [20.8, 1.6, 1.0]])
+    sdf = SceneSDF.from_mesh(terrain_mesh(st), bounds=bounds, resolution=49)
+    pts = np.array([[20.0, 0.45, 0.5], [20.0, -0.5, 0.1], [20.0, 1.3, 0.1]])  # tread, floor before, after
+    assert np.allclose(sdf.sample_numpy(pts), [0.1, 0.1, 0.1], atol=0.01)

@@ -52,8 +52,9 @@ class Plane:
         pos = f"0 0 {_f(self.z)}"
         return f'    <geom name="{self.name}" class="terrain" type="plane" pos="{pos}" size="0 0 1"/>'
 
-    def to_trimesh(self, size: float = 20.0, thickness: float = 1.0):
-        """A ``size`` x ``size`` slab centred at the origin whose top face is the plane."""
+    def to_trimesh(self, size: float = 2000.0, thickness: float = 1.0):
+        """A ``size`` x ``size`` slab centred at the origin whose top face is the plane (wide enough for
+        a person far from the origin, e.g. 20 m from an estimated camera standing there)."""
         import trimesh
 
         box = trimesh.creation.box(extents=(size, size, thickness))
