@@ -21,11 +21,10 @@ import numpy as np
 
 from mocon.body import load_body_model
 from mocon.control.dynamics import SimDynamics
-from mocon.control.samplers import make_sampler
 from mocon.control.tracker import Tracker, TrackSettings
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.motion import Motion
-from mocon.prior.sampler import PriorSampler
+from mocon.prior.sampler import sampler_named
 
 
 def _time_frames(tr: Tracker, dyn: SimDynamics, ref: Motion, frames: int) -> tuple[float, float]:
@@ -76,8 +75,7 @@ def main() -> None:
     runs |= {"prior": ("prior", a.n, {}), f"prior_n{a.prior_n}": ("prior", a.prior_n, {})}
     for name, (sampler, n, overrides) in runs.items():
         st = TrackSettings.from_config(num_samples=n, num_saved=a.k, max_restarts=0, **overrides)
-        smp = PriorSampler() if sampler == "prior" else make_sampler(sampler)
-        tr = Tracker(dyn, smp, st)
+        tr = Tracker(dyn, sampler_named(sampler), st)
         spf, rpf = results[name] = _time_frames(tr, dyn, ref, a.frames)
         print(f"{name}: {spf:.3f} s/frame, {rpf:.0f} rollouts/frame, N={n}, frames={a.frames}")
     dyn.close()

@@ -63,11 +63,12 @@ def track(
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
     from mocon.body import load_body_model
     from mocon.control.dynamics import SimDynamics
-    from mocon.control.samplers import default_sampler, make_sampler
+    from mocon.control.samplers import default_sampler
     from mocon.control.tracker import Keypoints2D, Tracker, TrackSettings, save_diagnostics
     from mocon.formats.keypoints import read_keypoints
     from mocon.kinematic.camera_files import camera_for_track
     from mocon.pipeline.tracking import run_tracking
+    from mocon.prior.sampler import sampler_named
 
     if trials < 1:
         raise MoconError(f"--trials must be >= 1, got {trials}")
@@ -84,12 +85,7 @@ def track(
     if sampler == "none":
         settings.num_samples = settings.num_saved = 1
         settings.max_restarts = 0
-    if sampler == "prior":
-        from mocon.prior.sampler import PriorSampler
-
-        smp = PriorSampler(prior, fitted=fitted)
-    else:
-        smp = make_sampler(sampler, fitted=fitted)
+    smp = sampler_named(sampler, prior, fitted=fitted)
     body = load_body_model(motion.body_model if motion.body_model in ("free", "smpl") else "free", smpl_path)
     shape = motion.shape if motion.shape.size == body.num_betas else None
 

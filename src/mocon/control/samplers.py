@@ -151,7 +151,6 @@ class _WidthSampler(Sampler):
             raise MoconError(f"{self.name} sampler: 'follow' (a random walk) excludes 'correlation'")
         self.lower, self.upper = correction_bounds() if bounds is None else bounds
         self.spread = float(scale) * (sampling_widths() if widths is None else np.asarray(widths, float))
-        self.follow = bool(follow)
         # weight of the previous correction in the mean, and the innovation's share of the spread
         self._carry = 1.0 if follow else float(correlation)
         self._innovation = self.spread * (1.0 if follow else float(np.sqrt(1.0 - correlation**2)))

@@ -204,14 +204,10 @@ def _fit_reference(case: EvalCase, directory: Path, interaction: bool, size: Siz
 
 
 def _sampler(method: Method, opts: EvalOptions):
-    if method.sampler == "prior":
-        from mocon.prior.sampler import PriorSampler
+    from mocon.prior.sampler import sampler_named
 
-        return PriorSampler(kl_weights(opts)[0] if method.prior == "kl" else opts.prior,
-                            fitted=method.reference != "gt")
-    from mocon.control.samplers import make_sampler
-
-    return make_sampler(method.sampler, fitted=method.reference != "gt")
+    weights = kl_weights(opts)[0] if method.prior == "kl" else opts.prior
+    return sampler_named(method.sampler, weights, fitted=method.reference != "gt")
 
 
 def _track(case: EvalCase, method: Method, reference: Motion, directory: Path, size: Size, opts: EvalOptions):

@@ -158,13 +158,9 @@ def make_reference(
 
 
 def _sampler(opts: CaptureOptions, fitted: bool):
-    if opts.sampler == "prior":
-        from mocon.prior.sampler import PriorSampler
+    from mocon.prior.sampler import sampler_named
 
-        return PriorSampler(opts.prior, fitted=fitted)
-    from mocon.control.samplers import make_sampler
-
-    return make_sampler(opts.sampler, fitted=fitted)
+    return sampler_named(opts.sampler, opts.prior, fitted=fitted)
 
 
 def joints_of(motion: Motion, body: BodyModel) -> np.ndarray:

@@ -20,11 +20,22 @@ import torch
 
 from mocon import config
 from mocon.body.skeleton import NUM_ACTUATED_DOF
-from mocon.control.samplers import ReferenceFrame, Sampler, correction_bounds, sampling_widths
+from mocon.control.samplers import ReferenceFrame, Sampler, correction_bounds, make_sampler, sampling_widths
 from mocon.errors import MoconError
 from mocon.prior.features import encoder_input
 from mocon.prior.networks import Prior
 from mocon.sim.state import Q_DIM
+
+
+def sampler_named(
+    name: str, weights: str | os.PathLike[str] | Prior | None = None, fitted: bool = False
+) -> Sampler:
+    """The sampler ``name`` ("prior": :class:`PriorSampler` with ``weights``, default the shipped ones;
+    else :func:`mocon.control.samplers.make_sampler`); ``fitted``: for a reference fitted to 2D keypoints
+    (their settings from the configs' fitted sections)."""
+    if name == "prior":
+        return PriorSampler(weights, fitted=fitted)
+    return make_sampler(name, fitted=fitted)
 
 
 def default_weights() -> Path:
