@@ -157,12 +157,11 @@ _TORSO = (5, 6, 11, 12)
 _LEGS = ((11, 13, 15), (12, 14, 16))
 
 
-def _appearance(rgb: np.ndarray, kp: np.ndarray, min_conf: float = 0.3) -> np.ndarray:
+def _appearance(cv2: Any, rgb: np.ndarray, kp: np.ndarray, min_conf: float = 0.3) -> np.ndarray:
     """(3, 3) median CIELAB (L 0-100, a, b) of the torso (a 4 x 4 grid inside the shoulder-hip quad) and
     of the left and the right leg (4 points along the thigh and 4 along the shank); a row is NaN where its
     keypoints are not confident. Each leg on its own: a detection spanning two people often has one leg
-    on each."""
-    cv2 = _backend()[1]
+    on each. ``cv2``: OpenCV (:func:`_backend`)."""
     pts, ok = kp[:, :2], kp[:, 2] > min_conf
     g = np.linspace(0.15, 0.85, 4)
     ls, rs, lh, rh = (pts[i] for i in _TORSO)
@@ -192,6 +191,11 @@ def _appearance_distance(a: np.ndarray, look: np.ndarray) -> float:
         return math.inf
     d = np.linalg.norm((a[known] - look[known]) * (0.5, 1.0, 1.0), axis=1)
     return float(d.max()) if len(d) else 0.0
+
+
+def _looks_like(appearance: np.ndarray, look: np.ndarray | None) -> bool:
+    """Whether a detection of ``appearance`` is the person of appearance ``look`` (anyone when None)."""
+    return look is None or _appearance_distance(appearance, look) <= APPEARANCE_GATE
 
 
 @dataclass
@@ -284,7 +288,7 @@ class _Detector:
         def ok(kp: np.ndarray | None) -> bool:
             if kp is None:
                 return False
-            if not self._looks_like(rgb, kp, look):
+            if look is not None and not _looks_like(_appearance(self.cv2, rgb, kp), look):
                 return False
             if near is None:
                 return True
@@ -322,8 +326,10 @@ class _Detector:
         if self._win is not None:
             kp = self._run(self._track, rgb, self._win)
             # the window may slide onto someone crossing in front: then the person is lost
-            if kp is not None and self._looks_like(rgb, kp, look) and self._follow(kp, w, h):
-                return self._seen(kp, rgb)
+            if kp is not None:
+                app = _appearance(self.cv2, rgb, kp)
+                if _looks_like(app, look) and self._follow(kp, w, h):
+                    return self._seen(kp, app)
             self._lost()
         kp = self.search(rgb, self._prediction(), look)
         if kp is None:
@@ -333,15 +339,12 @@ class _Detector:
         if self._follow(kp, w, h):
             self._track = self._pose(static=False)
             seeded = self._run(self._track, rgb, self._win)
-            if seeded is not None and self._looks_like(rgb, seeded, look) and self._follow(seeded, w, h):
-                return self._seen(seeded, rgb)
+            if seeded is not None:
+                app = _appearance(self.cv2, rgb, seeded)
+                if _looks_like(app, look) and self._follow(seeded, w, h):
+                    return self._seen(seeded, app)
             self._lost()
-        return self._seen(kp, rgb)
-
-    @staticmethod
-    def _looks_like(rgb: np.ndarray, kp: np.ndarray, look: np.ndarray | None) -> bool:
-        """Whether ``kp`` is the person of appearance ``look`` (anyone when ``look`` is None)."""
-        return look is None or _appearance_distance(_appearance(rgb, kp), look) <= APPEARANCE_GATE
+        return self._seen(kp, _appearance(self.cv2, rgb, kp))
 
     @property
     def _following(self) -> bool:
@@ -358,10 +361,10 @@ class _Detector:
         gate = (REACQUIRE_GATE + GATE_GROWTH * (self._missed + 1) / self._fps) * side
         return x + float(step[0]), y + float(step[1]), gate
 
-    def _seen(self, kp: np.ndarray, rgb: np.ndarray) -> np.ndarray:
-        """Remember where the person followed is, how fast they move and how they look; returns ``kp``."""
+    def _seen(self, kp: np.ndarray, look: np.ndarray) -> np.ndarray:
+        """Remember where the person followed is, how fast they move and how they look (``look``: their
+        :func:`_appearance` in this frame); returns ``kp``."""
         box = _bbox(kp)
-        look = _appearance(rgb, kp)
         if self._look is None or not self._following:
             self._look = look
         else:  # parts not seen before are taken as they are, the others averaged in
