@@ -68,10 +68,9 @@ class PriorSampler(Sampler):
         cfg = config.load("prior")["sampler"]
         if sigma_scale is None:  # a reference fitted to 2D keypoints is tracked at its own scale
             sigma_scale = cfg["fitted_sigma_scale" if fitted else "sigma_scale"]
-        scale = sigma_scale
-        if not (np.isfinite(scale) and scale > 0):
-            raise MoconError(f"prior sampler: sigma scale must be positive, got {scale}")
-        self.sigma_scale = float(scale)
+        if not (np.isfinite(sigma_scale) and sigma_scale > 0):
+            raise MoconError(f"prior sampler: sigma scale must be positive, got {sigma_scale}")
+        self.sigma_scale = float(sigma_scale)
         share = cfg["fitted_explore" if fitted else "explore"] if explore is None else explore
         if not (np.isfinite(share) and 0.0 <= share < 1.0):
             raise MoconError(f"prior sampler: exploration share must be in [0, 1), got {share}")
