@@ -203,3 +203,20 @@ def test_keypoint_arrays_npz_and_npy(tmp_path):
     np.savez(tmp_path / "bad.npz", keypoints=xy)
     with pytest.raises(MoconError, match=r"bad.npz: .*needs a field 'confidence'"):
         read_keypoints(tmp_path / "bad.npz")
+
+
+def test_seen_span_is_the_longest_stretch_with_the_person_across_short_gaps():
+    rng = np.random.default_rng(3)
+    a = _coco17(rng, 40)
+    a[:3, :, 2] = 0.0  # not yet in view
+    a[10:13, :, 2] = 0.0  # hidden 0.3 s: bridged
+    a[20:30, :, 2] = 0.0  # hidden 1 s: a new stretch
+    a[5, 4:, 2] = 0.01  # 4 confident keypoints: unseen
+    track = kp.KeypointTrack(a, fps=10.0)
+    assert track.seen_span(max_gap=0.5, min_keypoints=6, min_confidence=0.05) == (3, 20)
+    assert track.seen_span(max_gap=2.0, min_keypoints=6, min_confidence=0.05) == (3, 40)
+    assert track.seen_span(max_gap=0.05, min_keypoints=6, min_confidence=0.05) == (30, 40)
+    assert track.seen_span(max_gap=0.5, min_keypoints=18, min_confidence=0.05) == (0, 0)
+    part = track.slice(3, 20)
+    assert part.num_frames == 17 and part.fps == 10.0
+    np.testing.assert_array_equal(part.keypoints, a[3:20])

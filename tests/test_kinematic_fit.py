@@ -13,7 +13,7 @@ from mocon.errors import MoconError
 from mocon.eval.metrics import foot_height_error, ground_penetration, mpjpe, pa_mpjpe
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic import synthetic
-from mocon.kinematic.fit import FitConfig, fit, foot_points, sole_corners
+from mocon.kinematic.fit import FitConfig, fit, foot_points, sole_corners, support_term
 from mocon.kinematic.scene import Stairs, plane_mesh, terrain_height, terrain_mesh
 from mocon.motion import Motion
 from test_kinematic_helpers import body_model, clip
@@ -148,6 +148,41 @@ def test_a_distant_person_is_held_to_the_keypoints_as_a_near_one(body):
     knees = lambda m: float(np.linalg.norm(m.poses[:, [4, 5]], axis=-1).mean())  # noqa: E731
     assert abs(knees(r.motion) - knees(walk)) < 0.15
     assert mpjpe(synthetic.pose(r.motion, body).joints.numpy(), truth) < 60.0  # mm
+
+
+def test_support_term_pulls_a_float_and_leaves_a_short_flight():
+    t = lambda *h: torch.tensor(h, dtype=torch.float64)  # noqa: E731
+    assert float(support_term(t(*[0.3] * 10), 2)) == pytest.approx(10 * 0.09)
+    assert float(support_term(t(0, 0, 0, 0.2, 0.2, 0, 0, 0), 2)) == 0.0  # shorter than the window
+    assert float(support_term(t(0, 0, 0, *[0.2] * 7, 0, 0, 0), 2)) == pytest.approx(3 * 0.04)
+    assert float(support_term(t(-0.1, -0.2), 1)) == 0.0  # below the surface: the penetration term's
+    h = t(*[0.3] * 6).requires_grad_(True)
+    support_term(h, 0).backward()
+    assert torch.allclose(h.grad, torch.full((6,), 0.6, dtype=torch.float64))
+
+
+def test_a_distant_person_stands_on_the_ground(body):
+    """A walk 21 m from a camera 6 m up, 19 deg down (vtest.avi's street view: the person ~65 px high,
+    3 px noise): the robust contact term lets go of feet more than a few sigma up, and the fit stood the
+    body ~1 m nearer along the rays at the right size, its lower toe a median 0.33 m above the floor;
+    with the support term (the lowest sole point on the floor within every 0.4 s) 0.08 m, the world
+    MPJPE 1028 -> 301 mm."""
+    walk = synthetic.place_on_ground(load_deepmimic("walk", fps=30.0, body=body), body)
+    truth = synthetic.pose(walk, body).joints.numpy()
+    cam = synthetic.pitched_camera(truth, 21.0, -60.0, 6.0, 19.0, 960.0)
+    obs = synthetic.observe(walk, body, cam, noise_px=3.0, dropout=0.05, seed=0)
+    toe, world = {}, {}
+    for on in (False, True):
+        cfg = FitConfig.default(sdf_resolution=32)
+        for stage in cfg.stages:
+            stage.support *= on
+        r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=cfg, progress=False)
+        joints = synthetic.pose(r.motion, body).joints.numpy()
+        toe[on] = float(np.median(joints[:, [10, 11], 2].min(axis=1)))
+        world[on] = mpjpe(joints, truth, root=None)
+        assert on == ("support" in r.history[-1])
+    assert toe[False] > 0.2 and toe[True] < 0.1, toe
+    assert world[True] < 0.5 * world[False], world
 
 
 def test_bad_keypoints_raise(body, walk_obs):

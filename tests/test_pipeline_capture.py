@@ -59,6 +59,30 @@ def test_capture_keypoint_file_writes_every_output_and_resumes(tmp_path, truth):
     np.testing.assert_array_equal(again.physical.poses, res.physical.poses)
 
 
+def test_capture_fits_the_frames_the_person_is_seen_in_and_the_overlay_starts_there(tmp_path, truth, capsys):
+    """A video whose first frames do not show the person: capture fits from the first frame they are
+    seen in, and the overlay's video panel starts at that frame (frame k of the test video is grey
+    level 25 k)."""
+    from mocon.viz.render import read_video, write_mp4
+
+    body = load_body_model("free")
+    obs = observe(truth, body, seed=1)
+    track = obs.track()
+    track.keypoints[:2, :, 2] = 0.0  # not yet in view
+    out = tmp_path / "out"
+    out.mkdir()
+    write_kp_json(out / "keypoints.json", track)  # the detector's output, as a resumed capture finds it
+    video = tmp_path / "clip.mp4"
+    write_mp4(video, [np.full((track.height, track.width, 3), 25 * k, np.uint8) for k in range(FRAMES)], 30.0)
+    cam = tmp_path / "cam.json"
+    obs.camera.save(cam)
+    res = capture(video, out, _small(camera=cam))
+    assert "seen in frames 2-7 of 8" in capsys.readouterr().err
+    assert res.reference.num_frames == FRAMES - 2
+    first = next(read_video(out / "video.mp4"))
+    assert abs(float(np.median(first[-20:, :20])) - 50.0) < 8.0  # the video panel's corner: frame 2
+
+
 def test_capture_wham_pickle_through_the_cli(tmp_path, truth):
     # the clip as WHAM would write it: SMPL axis-angles in a Y-up world
     poses = truth.poses.copy()

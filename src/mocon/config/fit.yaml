@@ -53,12 +53,31 @@
 # make demo against its truth: fit 50.8 / 41.6 / 9.06 / 17.0 -> 50.8 / 41.6 / 8.69 / 25.3 (the truth's
 # own box corners, placed on the ground by its sole points, go 16 mm under the floor: e_fz rewards a
 # fit that sinks with them); physical, 8 seeds 52.5 / 42.8 / 9.09 / 23.9 -> 53.5 / 43.3 / 9.40 / 23.0.
+# support (ours, every stage; mocon.kinematic.fit.support_term): weight of sum_t max(0, m_t)^2, m_t the
+# lowest height of the body's sole points over the frames within interaction.support_window / 2 of t
+# (m^2): the body touches the surface at least once in every window. Not robust, so a floating body is
+# pulled hardest; a flight shorter than the window is free. A walk 21 m from a camera 6 m up, 19 deg
+# down, f 960 px (vtest.avi's street view, the person ~65 px high, 3 px noise, 5% drop-outs, the true
+# camera; lower toe joint median height m (truth 0.027) / world MPJPE / MPJPE mm / stature m (truth
+# 1.642)): without it 0.333 / 1033 / 80.3 / 1.635 (the body ~1 m nearer along the rays, 0.3-0.5 m up
+# and gliding; the contact term's Geman-McClure lets go a few sigma up). With it (window; weights):
+#   1.0 s; 1e5 in stages 3, 4, floor   0.281 /  800 / 79.3 / 1.653 (0.5 m up for 0.7 s mid-walk)
+#   0.5 s; 1e5 in every stage          0.104 /  461 / 80.4 / 1.681 (0.43 m up for 0.3 s)
+#   0.4 s; 1e5 in every stage          0.069 /  300 / 78.0 / 1.689   (shipped)
+#   0.3 s; 1e5 in every stage          0.057 /  209 / 76.7 / 1.696
+#   0.3 s; 1e4 in every stage          0.102 /  414 / 79.7 / 1.678
+#   0.3 s; 1e5 in stages 3, 4, floor   0.065 /  346 / 82.0 / 1.696
+# The same, nearer views (experiments/fit_synthetic.py, walk / run / jump MPJPE mm, mean PA-MPJPE /
+# e_fz): without 40.6 / 103.5 / 59.1, 56.8 / 29.1; 0.4 s 40.4 / 106.1 / 59.8, 57.5 / 29.1; 0.3 s 40.5 /
+# 105.3 / 62.6, 57.6 / 28.9 (DeepMimic's jump is 0.43 s in the air). bench/fit_real.py (real CMU
+# jumps and turns, 4 views; MPJPE / PA-MPJPE / e_S / e_fz / pen mm): without 102.5 / 71.7 / 19.7 / 36.8
+# / 6.5; 0.4 s 103.8 / 72.3 / 20.6 / 30.9 / 6.4; 0.3 s 105.5 / 72.4 / 21.0 / 26.7 / 8.6.
 stages:
-  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0}
-  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0}
+  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0, support: 1.0e+5}
+  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, support: 1.0e+5}
+  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, support: 1.0e+5}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0, support: 1.0e+5}
+  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0, support: 1.0e+5}
 
 optimizer:
   history_size: 20        # L-BFGS memory
@@ -92,6 +111,11 @@ data:
   # more (e_S, e_fz up), where a detector's error is rather a fraction of the person's size.
   image_scale: 325.0
   min_confidence: 0.05
+  # `mocon capture` fits the longest stretch of frames in which the person is seen (at least
+  # min_seen_keypoints confident keypoints), across gaps of at most max_unseen_gap seconds: vtest.avi's
+  # walker is hidden behind a sign for 2.3 s, where the fit would only guess.
+  min_seen_keypoints: 6
+  max_unseen_gap: 1.0     # s
 
 prior:
   # pose_prior weight multiplies sum_t ||theta_t||^2 over the 23 body joints (radians).
@@ -158,6 +182,7 @@ interaction:
   # term made it worse (25.2 / 2.4): fixed by the stage-4 leg residual (prior.residual_joints).
   lowest_foot_only: true
   contact_height: 0.03    # m: skate (stage 4): a sole point this high above the surface is free
+  support_window: 0.4     # s: support: the body's lowest sole point touches the surface in every window
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
   # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.

@@ -90,6 +90,24 @@ class KeypointTrack:
     def num_frames(self) -> int:
         return int(self.keypoints.shape[0])
 
+    def slice(self, start: int, stop: int) -> KeypointTrack:
+        """Frames ``start`` to ``stop - 1``."""
+        return KeypointTrack(self.keypoints[start:stop], self.fps, self.width, self.height, self.source)
+
+    def seen_span(self, max_gap: float, min_keypoints: int, min_confidence: float) -> tuple[int, int]:
+        """``(start, stop)``: the longest stretch of frames in which the person is seen (at least
+        ``min_keypoints`` keypoints of confidence ``min_confidence``), bridging gaps of at most
+        ``max_gap`` seconds: a person who leaves the view or stays hidden longer than that cannot be
+        fitted through it (nothing says where they went or how). ``(0, 0)`` if no frame is seen."""
+        seen = np.flatnonzero((self.keypoints[..., 2] >= min_confidence).sum(axis=1) >= min_keypoints)
+        if seen.size == 0:
+            return 0, 0
+        breaks = np.flatnonzero(np.diff(seen) - 1 > max_gap * self.fps)
+        starts = np.concatenate([[seen[0]], seen[breaks + 1]])
+        stops = np.concatenate([seen[breaks], [seen[-1]]]) + 1
+        best = int(np.argmax(stops - starts))  # the first of the longest
+        return int(starts[best]), int(stops[best])
+
 
 def number_key(name: str) -> tuple:
     """Sort key: the last number in a name (``frame_000012_keypoints.json`` -> 12), then the name."""

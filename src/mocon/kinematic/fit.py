@@ -10,6 +10,7 @@ The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's ta
       + w_scene sum_t sum_f rho_GM(SDF(x_tf))                                          (eq. 4)
       + w_pen sum_t sum_p max(0, -SDF(y_tp))^2                                         (ours)
       + w_skate sum_t sum_f c_tf ||(x_{t+1,f} - x_tf)_xy||^2                           (ours)
+      + w_support sum_t max(0, min_{|s-t| <= W} min_f SDF(x_sf))^2                       (ours)
 
 with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, ``p_tk`` and ``c_tk``
 the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
@@ -36,6 +37,13 @@ with ``h = max(0, SDF(x))`` the point's height above the surface at both frames,
 estimate and held constant in the gradient (a foot is not lifted to escape it), times the point's
 horizontal step between the frames. Without it the fitted stance foot jitters with the monocular depth
 of the body (4-10 cm per frame along the camera axis on the demo walk) and a tracker cannot follow it.
+The support term (ours, :func:`support_term`) asks the body's lowest sole point to touch the surface
+at least once in every window of ``support_window`` seconds (``2 W + 1`` frames): not robust, so a
+body floating far above the ground is pulled hardest, where the contact term's Geman-McClure lets go
+of a foot a few ``sigma`` up; a flight shorter than the window (a run's, most of a jump's) is free.
+A distant person's monocular depth trades their height above the ground against their size: with the
+contact term alone the fit of a walk 21 m from a street camera stood ~1 m nearer along the rays at the
+right size, its feet 0.3-0.5 m up, and gliding where its legs did not step.
 With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
 the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
 pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
@@ -109,6 +117,7 @@ class Stage:
     residual: float = 0.0  # weight of ||delta||^2 of the per-frame pose residual (latent prior only)
     penetration: float = 0.0  # weight of the one-sided squared hinge below the scene surface
     skate: float = 0.0  # weight of the horizontal steps of sole points on the scene surface
+    support: float = 0.0  # weight of the squared height of the body's lowest sole point over a window
     floor: bool = False  # only the feet's per-frame turns and the root translation are free
     foot_turn: float = 0.0  # weight of ||turn||^2 of the feet's per-frame turns (floor stage)
 
@@ -129,6 +138,8 @@ class FitConfig:
     gmof_sigma_px: float = 100.0
     image_scale: float = 0.0  # px/m at the person at which the data term's pixels count (0: raw pixels)
     min_confidence: float = 0.05
+    min_seen_keypoints: int = 6  # `mocon capture`: a frame with fewer confident keypoints is unseen
+    max_unseen_gap: float = 1.0  # s: `mocon capture` fits across gaps of at most this many unseen frames
     trans_scale: float = 10.0
     pose_prior_scale: float = 1.0
     shape_prior_scale: float = 1.0
@@ -140,6 +151,7 @@ class FitConfig:
     lowest_point_per_foot: bool = True
     lowest_foot_only: bool = False
     contact_height: float = 0.03  # m: a sole point this high above the surface has no skating weight
+    support_window: float = 1.0  # s: the support term's window (the longest flight it leaves free)
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
@@ -311,6 +323,18 @@ def penetration_points(body: BodyModel, out: BodyOutput, shape: torch.Tensor, cf
     without link boxes). The link boxes are looked up once for both."""
     boxes = _link_boxes(body, shape, out.joints.dtype)
     return torch.cat([out.joints, _sole_points(out, boxes, cfg), _box_corners(out, boxes)], dim=1)
+
+
+def support_term(lowest: torch.Tensor, half: int) -> torch.Tensor:
+    """sum_t max(0, min_{|s - t| <= half} h_s)^2 with ``h_s`` (``lowest``, (T,)) the height of frame
+    s's lowest sole point above the scene: a body that does not touch the surface anywhere in a window
+    of ``2 half + 1`` frames is pulled down, not robustly, however far it floats (a distant person's
+    monocular depth trades its height against its size, and the robust contact term lets go of a foot
+    more than a few ``sigma`` up), while a flight shorter than the window (a jump, a run) is free."""
+    if half > 0:
+        padded = torch.cat([lowest[:1].expand(half), lowest, lowest[-1:].expand(half)])
+        lowest = padded.unfold(0, 2 * half + 1, 1).min(dim=1).values
+    return (torch.relu(lowest) ** 2).sum()
 
 
 def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
@@ -489,10 +513,12 @@ class _Problem:
     """
 
     def __init__(
-        self, kp, conf, camera, body, poses0, trans0, shape0, cfg: FitConfig, prior: MotionVAE | None = None
+        self, kp, conf, camera, body, poses0, trans0, shape0, cfg: FitConfig, prior: MotionVAE | None = None,
+        fps: float = 30.0,
     ) -> None:
         dt = cfg.torch_dtype
         self.cfg, self.camera, self.body, self.prior = cfg, camera, body, prior
+        self.support_half = max(0, int(round(cfg.support_window * fps / 2)))  # window half-width, frames
         self.target = torch.as_tensor(kp[..., :2], dtype=dt)
         self.conf = torch.as_tensor(conf, dtype=dt)
         self.root = torch.as_tensor(poses0[:, 0], dtype=dt).clone().requires_grad_(True)
@@ -574,7 +600,9 @@ class _Problem:
             terms["residual"] = (self.residual**2).sum()
         if stage.floor:
             terms["foot_turn"] = (self.foot_turn**2).sum()
-        if self.sdf is not None and (stage.penetration > 0 or stage.interaction > 0 or stage.skate > 0):
+        if self.sdf is not None and (
+            stage.penetration > 0 or stage.interaction > 0 or stage.skate > 0 or stage.support > 0
+        ):
             points = penetration_points(self.body, out, self.shape, cfg)  # joints, soles, box corners
             dist = self.sdf.sample(points)  # (T, 36)
             soles = slice(NUM_JOINTS, NUM_JOINTS + 4)
@@ -592,6 +620,8 @@ class _Problem:
                 h = d.detach().clamp(min=0.0)  # held constant in the gradient
                 c = (1.0 - torch.maximum(h[1:], h[:-1]) / cfg.contact_height).clamp(min=0.0)
                 terms["skate"] = (c * ((sole[1:, :, :2] - sole[:-1, :, :2]) ** 2).sum(-1)).sum()
+            if stage.support > 0:
+                terms["support"] = support_term(d.min(dim=1).values, self.support_half)
         return terms
 
     def loss(self, stage: Stage) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -606,6 +636,7 @@ class _Problem:
             "residual": stage.residual,
             "penetration": stage.penetration,
             "skate": stage.skate,
+            "support": stage.support,
             "foot_turn": stage.foot_turn,
         }
         total = sum(weights[k] * v for k, v in terms.items())
@@ -657,7 +688,7 @@ def fit(
     poses0, trans0, shape0 = initialise(kp, camera, body, cfg)
     init = Motion(poses=poses0, trans=trans0, shape=shape0, fps=fps, body_model=model_id, source=source)
     prior = resolve_motion_prior(cfg.motion_prior if motion_prior == "config" else motion_prior)
-    prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg, prior)
+    prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg, prior, fps=fps)
     history: list[dict[str, float]] = []
     stages = [s for s in cfg.stages if scene is not None or not s.floor]  # no scene: no floor to clear
     total_iters = sum(s.iterations for s in stages)
@@ -666,8 +697,9 @@ def fit(
         for stage in stages:
             stage = Stage(**{**stage.__dict__, "interaction": stage.interaction if interaction else 0.0})
             if scene is None:
-                stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0, "skate": 0.0})
-            if stage.interaction > 0 or stage.penetration > 0 or stage.skate > 0:
+                stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0, "skate": 0.0,
+                                 "support": 0.0})  # fmt: skip
+            if stage.interaction > 0 or stage.penetration > 0 or stage.skate > 0 or stage.support > 0:
                 with torch.no_grad():
                     feet = foot_points(body, prob.forward(), prob.shape, cfg).numpy()
                 if prob.sdf is None or not _inside(prob.sdf, feet):

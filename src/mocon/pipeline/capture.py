@@ -115,10 +115,29 @@ def _fit_reference(track: KeypointTrack, camera: Camera, body: BodyModel, opts: 
     return res.motion
 
 
+def _seen_part(track: KeypointTrack) -> tuple[KeypointTrack, int]:
+    """The stretch of ``track`` in which the person is seen (:meth:`KeypointTrack.seen_span` with the
+    fit's ``data`` settings) and its first frame; says so when frames are left out."""
+    import sys
+
+    from mocon.kinematic.fit import FitConfig
+
+    cfg = FitConfig.default()
+    start, stop = track.seen_span(cfg.max_unseen_gap, cfg.min_seen_keypoints, cfg.min_confidence)
+    if stop == 0:
+        raise MoconError(f"{track.source}: no frame has {cfg.min_seen_keypoints} keypoints: no person to fit")
+    if (start, stop) != (0, track.num_frames):
+        seen = f"frames {start}-{stop - 1} of {track.num_frames}"
+        gaps = f"gaps of at most {cfg.max_unseen_gap:g} s bridged"
+        print(f"{track.source}: the person is seen in {seen} ({gaps}): capturing those", file=sys.stderr)
+    return track.slice(start, stop), start
+
+
 def make_reference(
     source: Path, out: Path, opts: CaptureOptions
-) -> tuple[Motion, KeypointTrack | None, Camera | None, Path | None]:
-    """Stage 1: (reference motion, keypoint track or None, camera or None, video path or None)."""
+) -> tuple[Motion, KeypointTrack | None, Camera | None, Path | None, int]:
+    """Stage 1: (reference motion, keypoint track or None, camera or None, video path or None, the
+    first input frame captured: keypoint input is cut to the stretch in which the person is seen)."""
     ref_path, kp_path = out / "reference.npz", out / "keypoints.json"
     video = source if source.suffix.lower() in VIDEO_SUFFIXES else None
     is_motion = source.suffix.lower() in MOTION_SUFFIXES and not kp_path.is_file()
@@ -134,7 +153,7 @@ def make_reference(
             body, motion = _body_for(motion, opts)
             motion = place_on_ground(motion, body)
             motion.save(ref_path)
-        return motion, None, None, None
+        return motion, None, None, None, 0
     if video is not None:
         if kp_path.is_file():
             track = read_keypoints(kp_path)
@@ -148,13 +167,14 @@ def make_reference(
         if opts.max_frames:
             track = KeypointTrack(track.keypoints[: opts.max_frames], track.fps, track.width, track.height,
                                   track.source)  # fmt: skip
+    track, start = _seen_part(track)
     camera, track = _camera_for(opts, track, out)
     if ref_path.is_file():
         motion = Motion.load(ref_path)
     else:
         motion = _fit_reference(track, camera, load_body_model("free"), opts)
         motion.save(ref_path)
-    return motion, track, camera, video
+    return motion, track, camera, video, start
 
 
 def _sampler(opts: CaptureOptions, fitted: bool):
@@ -187,7 +207,7 @@ def capture(
     opts = replace(opts or CaptureOptions())
     src, out = Path(source), Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    reference, track, camera, video = make_reference(src, out, opts)
+    reference, track, camera, video, start = make_reference(src, out, opts)
     if opts.sampler is None:  # a reference fitted to keypoints has its own default
         opts.sampler = default_sampler(fitted=track is not None)
     body, reference = _body_for(reference, opts)
@@ -251,15 +271,18 @@ def capture(
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
 
     if opts.render:
-        files |= render_outputs(out, body, reference30, physical, video, camera, rows, summary, opts)
+        files |= render_outputs(out, body, reference30, physical, video, camera, rows, summary, opts,
+                                video_start=start)  # fmt: skip
     return CaptureResult(reference30, physical, result.success_rate, rows, out, files)
 
 
 def render_outputs(
     out: Path, body: BodyModel, reference: Motion, physical: Motion, video: Path | None,
     camera: Camera | None, rows: dict[str, dict[str, float]], summary: dict[str, Any], opts: CaptureOptions,
+    video_start: int = 0,
 ) -> dict[str, Path]:
-    """Stage 3's pictures: ``video.mp4`` and ``report.html`` with its plots."""
+    """Stage 3's pictures: ``video.mp4`` and ``report.html`` with its plots; the motions start at
+    ``video``'s frame ``video_start``."""
     from mocon.character import build_character
     from mocon.viz.plots import standard_plots
     from mocon.viz.render import render_side_by_side
@@ -267,8 +290,17 @@ def render_outputs(
 
     character = build_character(body, physical.shape)
     video_path = out / "video.mp4"
-    render_side_by_side(character, reference, physical, video_path, video_frames=video,
-                        camera=camera if video is not None else None, progress=opts.progress)  # fmt: skip
+    frames: Any = video
+    video_fps = None  # the file's
+    if video is not None and video_start > 0:
+        from itertools import islice
+
+        from mocon.viz.render import read_video, video_info
+
+        frames, video_fps = islice(read_video(video), video_start, None), video_info(video).fps or None
+    render_side_by_side(character, reference, physical, video_path, video_frames=frames,
+                        camera=camera if video is not None else None, progress=opts.progress,
+                        video_fps=video_fps)  # fmt: skip
     rest = body.rest_joints(body.zero_shape().new_tensor(physical.shape)).detach().numpy()
     plots = standard_plots({"reference": reference, "physical": physical}, rest)
     info = {k: v for k, v in summary.items() if k != "rows"}
