@@ -70,6 +70,13 @@ support:
   height: [0.03, 0.06]   # m: a foot's lowest point this close to the ground is moved fully / not at all
   speed: [0.3, 0.6]      # m/s: its ankle this slow horizontally: fully / not at all
   sigma: 1.0             # frames: Gaussian smoothing of the offsets over time
+# (Footskate cleanup of a fitted reference, Kovar et al. 2002, measured, not kept: each stance foot -- the
+# lower foot, lowest point < 5 cm, ball of the foot < 1.5 m/s -- held at its mean position over the
+# stance by leg IK, offsets smoothed by 1.5 frames. make demo's fit glides (its lower toe 0.66 m/s, root
+# 0.97); locked 0.40. `mocon demo --trials 1 --seed S`, S = 0-3, means (MPJPE / PA-MPJPE / e_S / e_fz
+# mm, skating): 48.46 / 40.00 / 7.07 / 16.97, 0.83 -> 49.31 / 39.48 / 6.41 / 16.08, 0.81. vtest.avi's
+# fit (no keypoints in the tracker, prior, seeds 0-2; 0-1 locking the ankle): 30 / 24 / 20 -> 22 / 21 / 27
+# of 52 frames.)
 planted:                 # a reference foot the foot_slide term keeps in place (after grounding)
   max_height: 0.02       # m: its lowest point at most this high ...
   max_speed: 0.2         # m/s: ... and its ankle and toes slower than this horizontally
