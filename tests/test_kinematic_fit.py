@@ -165,8 +165,8 @@ def test_a_distant_person_stands_on_the_ground(body):
     """A walk 21 m from a camera 6 m up, 19 deg down (vtest.avi's street view: the person ~65 px high,
     3 px noise): the robust contact term lets go of feet more than a few sigma up, and the fit stood the
     body ~1 m nearer along the rays at the right size, its lower toe a median 0.33 m above the floor;
-    with the support term (the lowest sole point on the floor within every 0.4 s) 0.08 m, the world
-    MPJPE 1028 -> 301 mm."""
+    with the support term (the lowest sole point on the floor within every 0.4 s, weight 1e5) 0.08 m,
+    the world MPJPE 1028 -> 301 mm."""
     walk = synthetic.place_on_ground(load_deepmimic("walk", fps=30.0, body=body), body)
     truth = synthetic.pose(walk, body).joints.numpy()
     cam = synthetic.pitched_camera(truth, 21.0, -60.0, 6.0, 19.0, 960.0)
@@ -175,14 +175,14 @@ def test_a_distant_person_stands_on_the_ground(body):
     for on in (False, True):
         cfg = FitConfig.default(sdf_resolution=32)
         for stage in cfg.stages:
-            stage.support *= on
+            stage.support = 1e5 * on  # off by default (fit.yaml: the physical motion gains nowhere)
         r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=cfg, progress=False)
         joints = synthetic.pose(r.motion, body).joints.numpy()
         toe[on] = float(np.median(joints[:, [10, 11], 2].min(axis=1)))
         world[on] = mpjpe(joints, truth, root=None)
         assert on == ("support" in r.history[-1])
-    assert toe[False] > 0.2 and toe[True] < 0.1, toe
-    assert world[True] < 0.5 * world[False], world
+    assert toe[False] > 0.25 and toe[True] < 0.12, toe
+    assert world[True] < 0.45 * world[False], world
 
 
 def test_bad_keypoints_raise(body, walk_obs):

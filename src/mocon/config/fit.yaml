@@ -63,21 +63,34 @@
 # and gliding; the contact term's Geman-McClure lets go a few sigma up). With it (window; weights):
 #   1.0 s; 1e5 in stages 3, 4, floor   0.281 /  800 / 79.3 / 1.653 (0.5 m up for 0.7 s mid-walk)
 #   0.5 s; 1e5 in every stage          0.104 /  461 / 80.4 / 1.681 (0.43 m up for 0.3 s)
-#   0.4 s; 1e5 in every stage          0.069 /  300 / 78.0 / 1.689   (shipped)
+#   0.4 s; 1e5 in every stage          0.069 /  300 / 78.0 / 1.689
+#   0.4 s; 1e4 in every stage          0.124 /  550 / 81.0 / 1.668
 #   0.3 s; 1e5 in every stage          0.057 /  209 / 76.7 / 1.696
 #   0.3 s; 1e4 in every stage          0.102 /  414 / 79.7 / 1.678
 #   0.3 s; 1e5 in stages 3, 4, floor   0.065 /  346 / 82.0 / 1.696
+# 1e5 grounds the far fit best but costs the physical motion of a nearer one: the walk 15 m from a
+# camera 4 m up (experiments/far_camera_capture.py --seeds 0 1 2 3, 0.4 s; physical MPJPE / PA-MPJPE /
+# e_S / e_fz mm, skating | its fit): without 56.68 / 41.34 / 7.68 / 25.05, 0.88 | 51.88 / 41.52 / 19.48 /
+# 45.73; 1e5 64.64 / 41.17 / 7.92 / 25.13, 0.92 (worse on every seed, 57.5-81.0) | 51.82 / 41.17 / 18.28
+# / 37.21; 1e5 in stages 3, 4, floor 61.83 / 41.01 / 7.99 / 25.83, 0.94; 1e4 55.46 / 40.75 / 8.45 /
+# 24.60, 0.77 | 51.78 / 41.41 / 19.75 / 44.47. make demo (2 trials, against its truth; physical MPJPE /
+# PA-MPJPE / e_S / e_fz | fit MPJPE): without 48.46 / 38.82 / 5.91 / 13.94 | 50.64; 1e5 48.73 / 41.48 /
+# 6.88 / 15.75 | 50.11; 1e4 51.15 / 40.88 / 7.21 / 13.36 | 50.42 (physical worse than its fit).
+# The physical motion gains nowhere measurably (vtest.avi's track fails either way), so the term is off
+# (no stage has a support weight); add `support: 1.0e+5` to every stage for a street camera's fit that
+# should stand on the ground (world placement, e_fz).
 # The same, nearer views (experiments/fit_synthetic.py, walk / run / jump MPJPE mm, mean PA-MPJPE /
-# e_fz): without 40.6 / 103.5 / 59.1, 56.8 / 29.1; 0.4 s 40.4 / 106.1 / 59.8, 57.5 / 29.1; 0.3 s 40.5 /
-# 105.3 / 62.6, 57.6 / 28.9 (DeepMimic's jump is 0.43 s in the air). bench/fit_real.py (real CMU
-# jumps and turns, 4 views; MPJPE / PA-MPJPE / e_S / e_fz / pen mm): without 102.5 / 71.7 / 19.7 / 36.8
-# / 6.5; 0.4 s 103.8 / 72.3 / 20.6 / 30.9 / 6.4; 0.3 s 105.5 / 72.4 / 21.0 / 26.7 / 8.6.
+# e_fz): without 40.6 / 103.5 / 59.1, 56.8 / 29.1; 0.4 s 1e4 40.7 / 105.4 / 60.5, 57.2 / 29.9; 0.4 s 1e5
+# 40.4 / 106.1 / 59.8, 57.5 / 29.1; 0.3 s 1e5 40.5 / 105.3 / 62.6, 57.6 / 28.9 (DeepMimic's jump is 0.43
+# s in the air). bench/fit_real.py (real CMU jumps and turns, 4 views; MPJPE / PA-MPJPE / e_S / e_fz /
+# pen mm): without 102.5 / 71.7 / 19.7 / 36.8 / 6.5; 0.4 s 1e4 103.2 / 72.1 / 20.1 / 35.3 / 6.4; 1e5
+# 103.8 / 72.3 / 20.6 / 30.9 / 6.4; 0.3 s 1e5 105.5 / 72.4 / 21.0 / 26.7 / 8.6.
 stages:
-  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0, support: 1.0e+5}
-  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, support: 1.0e+5}
-  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, support: 1.0e+5}
-  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0, support: 1.0e+5}
-  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0, support: 1.0e+5}
+  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
+  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
+  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0}
+  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0}
 
 optimizer:
   history_size: 20        # L-BFGS memory
