@@ -37,13 +37,14 @@ with ``h = max(0, SDF(x))`` the point's height above the surface at both frames,
 estimate and held constant in the gradient (a foot is not lifted to escape it), times the point's
 horizontal step between the frames. Without it the fitted stance foot jitters with the monocular depth
 of the body (4-10 cm per frame along the camera axis on the demo walk) and a tracker cannot follow it.
-The support term (ours, :func:`support_term`) asks the body's lowest sole point to touch the surface
-at least once in every window of ``support_window`` seconds (``2 W + 1`` frames): not robust, so a
-body floating far above the ground is pulled hardest, where the contact term's Geman-McClure lets go
-of a foot a few ``sigma`` up; a flight shorter than the window (a run's, most of a jump's) is free.
-A distant person's monocular depth trades their height above the ground against their size: with the
-contact term alone the fit of a walk 21 m from a street camera stood ~1 m nearer along the rays at the
-right size, its feet 0.3-0.5 m up, and gliding where its legs did not step.
+The support term (ours, :func:`support_term`; no stage weighs it in the shipped ``fit.yaml``, where the
+measurements are: it grounds a far fit, but no physical result gained) asks the body's lowest sole point
+to touch the surface at least once in every window of ``support_window`` seconds (``2 W + 1`` frames):
+not robust, so a body floating far above the ground is pulled hardest, where the contact term's
+Geman-McClure lets go of a foot a few ``sigma`` up; a flight shorter than the window (a run's, most of a
+jump's) is free. A distant person's monocular depth trades their height above the ground against their
+size: with the contact term alone the fit of a walk 21 m from a street camera stood ~1 m nearer along
+the rays at the right size, its feet 0.3-0.5 m up, and gliding where its legs did not step.
 With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
 the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
 pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
