@@ -45,6 +45,14 @@ def test_track_writes_motion_diagnostics_and_summary(reference, tmp_path, capsys
     assert "success_rate=1.00" in capsys.readouterr().out
 
 
+def test_track_quiet_shows_no_progress_bar(reference, tmp_path, capsys):
+    assert main(_args(reference, tmp_path / "loud")) == 0
+    assert "frame" in capsys.readouterr().err  # tqdm's "track uniform trial 1/1: ... frame/s"
+    assert main(_args(reference, tmp_path / "quiet", "--quiet")) == 0
+    captured = capsys.readouterr()
+    assert "frame" not in captured.err and "success_rate=1.00" in captured.out
+
+
 def test_track_resumes_after_an_interrupt(reference, tmp_path, monkeypatch):
     real_step = tracker_mod.Tracker.step
     calls = {"n": 0, "stop_at": None}

@@ -1,5 +1,7 @@
 """The typer application that the command modules register on."""
 
+from typing import Annotated
+
 import typer
 
 app = typer.Typer(
@@ -15,6 +17,9 @@ app = typer.Typer(
 def _root() -> None:
     """Physics-based human motion capture from monocular video (Neural MoCon)."""
 
+
+# --quiet of the commands that show progress bars.
+Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bars.")]
 
 # The --camera option of the commands that read a camera file (mocon.kinematic.camera_files).
 CAMERA_HELP = (

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from mocon.cli.app import CAMERA_HELP, app
+from mocon.cli.app import CAMERA_HELP, Quiet, app
 from mocon.cli.fit_cmd import MotionPrior, checked_motion_prior
 from mocon.cli.where import Ray, Workers, where
 from mocon.errors import MoconError
@@ -27,7 +27,6 @@ Threads = Annotated[int, typer.Option(help="Simulation threads (PyBullet: worker
 Sim = Annotated[str, typer.Option(help="Simulator: mujoco | pybullet (the paper's).")]
 NoRender = Annotated[bool, typer.Option("--no-render", help="Skip the video and the report.")]
 DEMO_OUT = Path("out/demo")
-Quiet = Annotated[bool, typer.Option("--quiet", help="No progress bars.")]
 Verbose = Annotated[bool, typer.Option("--verbose", help="Show the detector's (MediaPipe's) log lines.")]
 
 

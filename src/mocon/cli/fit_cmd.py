@@ -25,7 +25,7 @@ from typing import Annotated, Any
 
 import typer
 
-from mocon.cli.app import CAMERA_HELP, app
+from mocon.cli.app import CAMERA_HELP, Quiet, app
 from mocon.errors import MoconError
 
 
@@ -68,7 +68,7 @@ def fit(
     sdf_resolution: Annotated[int | None, typer.Option(help="SDF grid points per axis (256).")] = None,
     body_model: Annotated[str, typer.Option(help="Body model id.")] = "free",
     motion_prior: MotionPrior = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Fit a reference motion (pose, global rotation/translation, one shape) to 2D keypoints."""
     from mocon.body import load_body_model

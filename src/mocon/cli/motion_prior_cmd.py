@@ -12,7 +12,7 @@ from typing import Annotated
 
 import typer
 
-from mocon.cli.app import app
+from mocon.cli.app import Quiet, app
 from mocon.errors import MoconError
 
 
@@ -26,7 +26,7 @@ def motion_prior_train(
     latent: Annotated[int | None, typer.Option(help="Latent size per frame (default: PriorConfig).")] = None,
     hidden: Annotated[int | None, typer.Option(help="GRU width (default: PriorConfig).")] = None,
     kl: Annotated[float | None, typer.Option(help="Weight of the KL term (default: PriorConfig).")] = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Train the motion VAE (GRU encoder/decoder, one latent per frame) on pose sequences."""
     from dataclasses import replace

@@ -5,7 +5,7 @@ from typing import Annotated
 
 import typer
 
-from mocon.cli.app import app
+from mocon.cli.app import Quiet, app
 from mocon.cli.where import Ray, Workers, where
 
 
@@ -19,7 +19,7 @@ def prior_data(
         "--pseudo-gt", help="cmaes | beam (default: prior.yaml dataset.pseudo_gt).")] = None,
     workers: Workers = None,
     ray: Ray = None,
-    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
+    quiet: Quiet = False,
 ) -> None:
     """Write (state, reference) pairs with their pseudo ground truth (CMA-ES or the tracker's beam,
     prior.yaml dataset.pseudo_gt); a rerun resumes."""

@@ -19,7 +19,7 @@ from typing import Annotated
 
 import typer
 
-from mocon.cli.app import CAMERA_HELP, app
+from mocon.cli.app import CAMERA_HELP, Quiet, app
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.formats.reference import load_reference
@@ -59,6 +59,7 @@ def track(
                      "fitted settings, as mocon capture does; "
                      "default: --fitted with --keypoints, else --as-given."),
     ] = None,
+    quiet: Quiet = False,
 ) -> None:
     """Track REFERENCE with sampling-based control; write the physical motion and diagnostics to OUT."""
     from mocon.body import load_body_model
@@ -104,7 +105,8 @@ def track(
     try:
         t0 = time.time()
         tracker = Tracker(dyn, smp, settings, camera=cam)
-        result = run_tracking(tracker, motion, kp, out / "checkpoint", meta, trials=trials, seed=seed)
+        result = run_tracking(tracker, motion, kp, out / "checkpoint", meta, trials=trials, seed=seed,
+                              progress=not quiet)  # fmt: skip
         results = result.trials
         total = tracker.num_frames
         result.motion.save(out / "motion.npz")
