@@ -152,7 +152,7 @@ class FitConfig:
     lowest_point_per_foot: bool = True
     lowest_foot_only: bool = False
     contact_height: float = 0.03  # m: a sole point this high above the surface has no skating weight
-    support_window: float = 1.0  # s: the support term's window (the longest flight it leaves free)
+    support_window: float = 0.4  # s: the support term's window (the longest flight it leaves free)
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)

@@ -165,8 +165,7 @@ def make_reference(
     else:
         track = read_keypoints(source, fps=opts.fps)
         if opts.max_frames:
-            track = KeypointTrack(track.keypoints[: opts.max_frames], track.fps, track.width, track.height,
-                                  track.source)  # fmt: skip
+            track = track.slice(0, opts.max_frames)
     track, start = _seen_part(track)
     camera, track = _camera_for(opts, track, out)
     if ref_path.is_file():
