@@ -85,6 +85,30 @@
 # s in the air). bench/fit_real.py (real CMU jumps and turns, 4 views; MPJPE / PA-MPJPE / e_S / e_fz /
 # pen mm): without 102.5 / 71.7 / 19.7 / 36.8 / 6.5; 0.4 s 1e4 103.2 / 72.1 / 20.1 / 35.3 / 6.4; 1e5
 # 103.8 / 72.3 / 20.6 / 30.9 / 6.4; 0.3 s 1e5 105.5 / 72.4 / 21.0 / 26.7 / 8.6.
+# plant (ours, every stage; mocon.kinematic.fit.plant_term, mocon.kinematic.stance): weight of
+# sum_f [sum ||a_t+1,f - a_tf||^2 + sum SDF(x_tf)^2] over the frames in which foot f's ankle keypoint
+# stands still in the image (interaction.plant_*): its ankle joint a still and its lower sole point x
+# on the surface, not gated by height (a foot cannot hover out of it). Measured 1e5 in every stage
+# (off -> on):
+#   fit only, the DeepMimic walk seen by street cameras, 3 px noise unless said (experiments: the views
+#     of experiments/far_camera_capture.py; world MPJPE / MPJPE / PA-MPJPE mm, the fitted ankle's speed
+#     where the true one stands, m/s): 21 m, 6 m up, 19 deg, 1 px noise 189 / 52.3 / 42.0, 1.49 ->
+#     68 / 54.6 / 42.7, 0.65 (1e4: 93 / 52.2 / 42.0, 0.90; 1e6: 101 / 69.8 / 55.1, 0.42); the same with
+#     3 px 1028 / 79.9 / 57.6 -> 509 / 77.4 / 55.1; 15 m, 4 m up, 12 deg, 2 px 111 / 51.7 / 41.2, 0.82
+#     -> 79 / 54.3 / 43.0, 0.67; 4.4 m (make demo's) 66 / 49.7 / 40.4, 0.47 -> 62 / 49.1 / 39.5, 0.32.
+#   bench/fit_real.py --motion-prior default (MPJPE / PA-MPJPE / e_S / e_fz / pen mm, skating %):
+#     102.5 / 71.7 / 19.7 / 36.8 / 6.5, 96.6 -> 105.4 / 72.6 / 18.7 / 27.1 / 7.4, 95.6.
+#   Physical (MPJPE / PA-MPJPE / e_S / e_fz mm, skating; every trial tracked to the end): the walk at
+#     15 m (experiments/far_camera_capture.py --seeds 0..7) 59.12 / 40.96 / 7.58 / 26.81, 0.85 ->
+#     63.95 / 40.89 / 7.53 / 17.79, 0.88 (seeds 0-3 56.68 -> 65.17; with control support_feet off
+#     65.01: not the tracker's leg IK; 1e4: seeds 0-3 63.74); make demo (mocon demo --trials 1 --seed
+#     S, S = 0-3) 49.33 / 40.22 / 6.40 / 16.12, 0.85 -> 49.22 / 40.04 / 6.61 / 16.52, 0.76 (fit 50.64 /
+#     41.44 / 8.48 / 25.49 -> 50.17 / 41.25 / 8.87 / 23.70).
+#   vtest.avi (mocon capture of its 25-frame keypoints, 1 trial): tracked 16 -> 31 of 52 frames (1e6:
+#     36), the fitted slower toe gliding 0.71 -> 0.46 m/s (1e6: 0.43).
+# Like support it grounds the body (e_fz, world placement) at a cost in MPJPE (the far physical walk
+# leans back and rolls more: 4-5 deg in its worst seeds), so it is off; add `plant: 1.0e+5` to every
+# stage for a street camera whose person should stand on the ground.
 stages:
   - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
   - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
@@ -196,6 +220,12 @@ interaction:
   lowest_foot_only: true
   contact_height: 0.03    # m: skate (stage 4): a sole point this high above the surface is free
   support_window: 0.4     # s: support: the body's lowest sole point touches the surface in every window
+  # plant (mocon.kinematic.stance): a foot is planted where its ankle keypoint moves slower than
+  # plant_speed torso lengths per second (shoulder to hip midpoint, ~0.5 m), over plant_window s, for at
+  # least plant_min_duration s.
+  plant_speed: 1.0
+  plant_window: 0.33
+  plant_min_duration: 0.1
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
   # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.

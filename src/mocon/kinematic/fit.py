@@ -11,6 +11,7 @@ The loss of a stage with weights ``w`` (``config/fit.yaml``, the supplement's ta
       + w_pen sum_t sum_p max(0, -SDF(y_tp))^2                                         (ours)
       + w_skate sum_t sum_f c_tf ||(x_{t+1,f} - x_tf)_xy||^2                           (ours)
       + w_support sum_t max(0, min_{|s-t| <= W} min_f SDF(x_sf))^2                       (ours)
+      + w_plant sum_f [sum_{t,t+1 in P_f} ||a_{t+1,f} - a_tf||^2 + sum_{t in P_f} SDF(x_tf)^2]   (ours)
 
 with ``K_tk`` the body model's COCO-17 keypoints, ``Pi`` the camera projection, ``p_tk`` and ``c_tk``
 the observed pixels and confidences, ``rho_s(r) = s^2 r^2 / (s^2 + r^2)`` SMPLify's robustifier
@@ -45,6 +46,13 @@ Geman-McClure lets go of a foot a few ``sigma`` up; a flight shorter than the wi
 jump's) is free. A distant person's monocular depth trades their height above the ground against their
 size: with the contact term alone the fit of a walk 21 m from a street camera stood ~1 m nearer along
 the rays at the right size, its feet 0.3-0.5 m up, and gliding where its legs did not step.
+The plant term (ours, :func:`plant_term`, a contact constraint as in HuMoR or PhysCap with the contacts
+seen in the image; off in the shipped ``fit.yaml``, where the measurements are) holds each foot ``f``
+in the frames ``P_f`` in which :func:`mocon.kinematic.stance.planted_feet` sees its ankle keypoint
+stand still: its ankle joint ``a`` does not move and its lower sole point ``x`` lies on the surface,
+neither term gated by the current height (the skating term's weight fades as a foot rises, so a foot
+could hover out of it). The ray through a still keypoint meets the ground in one point, so a planted
+foot fixes the monocular depth of the body.
 With the latent motion prior (:mod:`mocon.kinematic.motion_prior`, the default)
 the pose variable is the per-frame latent ``z_t`` instead, ``theta = dec(z)``, and ``theta`` in the
 pose-prior and smoothness terms is replaced by ``z`` (the paper's eq. 3; the stage weight times
@@ -96,6 +104,7 @@ from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
 from mocon.kinematic.motion_prior import MotionVAE, load_prior
 from mocon.kinematic.sdf import SceneSDF, geman_mcclure
+from mocon.kinematic.stance import planted_feet
 from mocon.motion import Motion
 
 # Keypoints used by the initialisation (COCO-17): face (0-4), shoulders (5, 6), hips (11, 12).
@@ -119,8 +128,16 @@ class Stage:
     penetration: float = 0.0  # weight of the one-sided squared hinge below the scene surface
     skate: float = 0.0  # weight of the horizontal steps of sole points on the scene surface
     support: float = 0.0  # weight of the squared height of the body's lowest sole point over a window
+    plant: float = 0.0  # weight of the steps and heights of the feet seen planted (mocon.kinematic.stance)
     floor: bool = False  # only the feet's per-frame turns and the root translation are free
     foot_turn: float = 0.0  # weight of ||turn||^2 of the feet's per-frame turns (floor stage)
+
+    SCENE_TERMS = ("interaction", "penetration", "skate", "support", "plant")
+
+    @property
+    def uses_scene(self) -> bool:
+        """Whether a term of this stage needs the scene SDF."""
+        return any(getattr(self, name) > 0 for name in self.SCENE_TERMS)
 
 
 def _is_number(value: Any) -> bool:
@@ -153,6 +170,9 @@ class FitConfig:
     lowest_foot_only: bool = False
     contact_height: float = 0.03  # m: a sole point this high above the surface has no skating weight
     support_window: float = 0.4  # s: the support term's window (the longest flight it leaves free)
+    plant_speed: float = 1.0  # torso lengths per s: an ankle keypoint slower than this is planted
+    plant_window: float = 0.33  # s: the ankle keypoint's image speed is taken over this span
+    plant_min_duration: float = 0.1  # s: shorter runs of still frames are not a plant
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
@@ -338,6 +358,17 @@ def support_term(lowest: torch.Tensor, half: int) -> torch.Tensor:
     return (torch.relu(lowest) ** 2).sum()
 
 
+def plant_term(ankles: torch.Tensor, heights: torch.Tensor, planted: torch.Tensor) -> torch.Tensor:
+    """sum_f [ sum_{t, t+1 planted} ||a_{t+1,f} - a_tf||^2 + sum_{t planted} h_tf^2 ]: each foot seen
+    planted in the image (``planted``, (T, 2) bool, :func:`mocon.kinematic.stance.planted_feet`) holds its
+    ankle joint ``a`` (``ankles``, (T, 2, 3)) still and its lower sole point on the surface (``heights``,
+    (T, 2), signed distance; two-sided, not robust): neither gated by the current height, so a foot cannot
+    hover to escape it (the skate term's weight fades above ``contact_height``)."""
+    pair = (planted[1:] & planted[:-1]).to(ankles.dtype)
+    step = ((ankles[1:] - ankles[:-1]) ** 2).sum(-1)
+    return (pair * step).sum() + (planted.to(heights.dtype) * heights**2).sum()
+
+
 def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
     s2 = sigma * sigma
     return s2 * r2 / (s2 + r2)
@@ -520,6 +551,9 @@ class _Problem:
         dt = cfg.torch_dtype
         self.cfg, self.camera, self.body, self.prior = cfg, camera, body, prior
         self.support_half = max(0, int(round(cfg.support_window * fps / 2)))  # window half-width, frames
+        planted = planted_feet(kp, fps, cfg.plant_speed, cfg.plant_window, cfg.plant_min_duration,
+                               cfg.min_confidence)  # fmt: skip
+        self.planted = torch.as_tensor(planted)
         self.target = torch.as_tensor(kp[..., :2], dtype=dt)
         self.conf = torch.as_tensor(conf, dtype=dt)
         self.root = torch.as_tensor(poses0[:, 0], dtype=dt).clone().requires_grad_(True)
@@ -601,9 +635,7 @@ class _Problem:
             terms["residual"] = (self.residual**2).sum()
         if stage.floor:
             terms["foot_turn"] = (self.foot_turn**2).sum()
-        if self.sdf is not None and (
-            stage.penetration > 0 or stage.interaction > 0 or stage.skate > 0 or stage.support > 0
-        ):
+        if self.sdf is not None and stage.uses_scene:
             points = penetration_points(self.body, out, self.shape, cfg)  # joints, soles, box corners
             dist = self.sdf.sample(points)  # (T, 36)
             soles = slice(NUM_JOINTS, NUM_JOINTS + 4)
@@ -623,6 +655,9 @@ class _Problem:
                 terms["skate"] = (c * ((sole[1:, :, :2] - sole[:-1, :, :2]) ** 2).sum(-1)).sum()
             if stage.support > 0:
                 terms["support"] = support_term(d.min(dim=1).values, self.support_half)
+            if stage.plant > 0 and out.joints.shape[0] >= 2:
+                terms["plant"] = plant_term(out.joints[:, list(ANKLES)], torch.minimum(d[:, :2], d[:, 2:]),
+                                            self.planted)  # fmt: skip
         return terms
 
     def loss(self, stage: Stage) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -638,6 +673,7 @@ class _Problem:
             "penetration": stage.penetration,
             "skate": stage.skate,
             "support": stage.support,
+            "plant": stage.plant,
             "foot_turn": stage.foot_turn,
         }
         total = sum(weights[k] * v for k, v in terms.items())
@@ -698,9 +734,8 @@ def fit(
         for stage in stages:
             stage = Stage(**{**stage.__dict__, "interaction": stage.interaction if interaction else 0.0})
             if scene is None:
-                stage = Stage(**{**stage.__dict__, "interaction": 0.0, "penetration": 0.0, "skate": 0.0,
-                                 "support": 0.0})  # fmt: skip
-            if stage.interaction > 0 or stage.penetration > 0 or stage.skate > 0 or stage.support > 0:
+                stage = replace(stage, **dict.fromkeys(Stage.SCENE_TERMS, 0.0))
+            if stage.uses_scene:
                 with torch.no_grad():
                     feet = foot_points(body, prob.forward(), prob.shape, cfg).numpy()
                 if prob.sdf is None or not _inside(prob.sdf, feet):
