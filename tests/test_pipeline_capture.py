@@ -43,6 +43,9 @@ def test_capture_keypoint_file_writes_every_output_and_resumes(tmp_path, truth):
     phys = Motion.load(out / "physical.npz")
     assert phys.num_frames == res.physical.num_frames >= 2 and phys.fps == 30.0
     summary = json.loads((out / "metrics.json").read_text())
+    # a trial out of restarts goes on from the reference (capture_max_resets): the motion covers it all
+    assert summary["frames"] == summary["frames_reference"] == phys.num_frames
+    assert summary["resets"] == res.resets and (summary["success_rate"] == 1.0) == (not res.resets)
     rows = summary["rows"]
     fitted, grounded = "kinematic reference, as fitted", "kinematic reference"
     assert set(rows) == {fitted, grounded, "physical (ours)", "ground truth"}

@@ -10,7 +10,7 @@ from mocon.errors import MoconError
 from mocon.formats.deepmimic import load_deepmimic
 from mocon.kinematic.camera import Camera
 from mocon.motion import Motion
-from mocon.sim.state import state_to_pose
+from mocon.sim.state import Q_DIM, state_to_pose
 
 
 @pytest.fixture(scope="module")
@@ -44,6 +44,31 @@ def test_the_controller_matters(dyn):
     d = r.best.diagnostics
     assert {"loss", "best_loss", "L_tra_joints", "L_ban_ee", "contact_left"} <= set(d)
     assert (d["best_loss"] <= d["loss"] + 1e-12).all()
+
+
+def test_a_trial_out_of_restarts_goes_on_from_the_reference_with_resets(dyn, tmp_path):
+    """Pure PD to the walk falls; with resets the trial goes on from the reference's state at each
+    frame that failed (as mocon capture does) to the clip's end, not counted a success; the reset frames
+    are in the diagnostics and a checkpoint keeps them."""
+    ref = load_deepmimic("walk", fps=30, rest=dyn.character.rest_joints)
+    plain = TrackSettings.from_config(num_samples=1, num_saved=1, max_restarts=0)
+    fell = Tracker(dyn, make_sampler("none"), plain).track(ref)
+    st = TrackSettings.from_config(num_samples=1, num_saved=1, max_restarts=0, max_resets=20)
+    tr = Tracker(dyn, make_sampler("none"), st)
+    r = tr.track(ref)
+    assert fell.best.frames_done < ref.num_frames and not fell.best.resets
+    assert r.best.frames_done == ref.num_frames and r.motion.num_frames == ref.num_frames
+    assert not r.best.success and r.success_rate == 0.0
+    resets = r.best.resets
+    assert resets and resets[0] == fell.best.frames_done  # the frame the plain trial could not pass
+    assert r.best.diagnostics["reset"].sum() == len(resets)
+    for f in resets:  # the character is put back on the reference there
+        np.testing.assert_allclose(r.best.states[f, :Q_DIM], tr.ref_states[f, :Q_DIM], atol=1e-9)
+    state = TrialState(seed=0, beams=[tr.initial_beam()], restarts=2, rng={"a": 1}, resets=[7, 19])
+    state.save(tmp_path / "s.npz")
+    assert TrialState.load(tmp_path / "s.npz").resets == [7, 19]
+    with pytest.raises(MoconError, match="max_resets"):
+        TrackSettings.from_config(max_resets=-1)
 
 
 def test_reference_is_resampled_to_30hz_and_velocities_are_central(dyn):

@@ -33,7 +33,9 @@ Verbose = Annotated[bool, typer.Option("--verbose", help="Show the detector's (M
 def _report(res: CaptureResult) -> None:
     phys = res.metrics["physical (ours)"]
     shown = " ".join(f"{k}={v:.3g}" for k, v in phys.items())
-    typer.echo(f"{res.out_dir}: frames={res.physical.num_frames} success_rate={res.success_rate:.2f} {shown}")
+    resets = f" resets={len(res.resets)} (frames {', '.join(map(str, res.resets))})" if res.resets else ""
+    typer.echo(f"{res.out_dir}: frames={res.physical.num_frames} success_rate={res.success_rate:.2f}{resets} "
+               f"{shown}")  # fmt: skip
     for name, path in res.files.items():
         typer.echo(f"  {name}: {path}")
 
@@ -64,6 +66,10 @@ def capture(
     sampler: Sampler = None, prior: Prior = None, n: N = None, k: K = None, trials: Trials = 1,
     seed: Seed = 0, threads: Threads = 2, sim: Sim = "mujoco", no_render: NoRender = False,
     quiet: Quiet = False, verbose: Verbose = False, workers: Workers = None, ray: Ray = None,
+    max_resets: Annotated[int | None, typer.Option(
+        help="Times a trial out of restarts goes on from the reference's state at the frame it failed "
+             "(default: control.yaml's capture_max_resets; 0: it stops there)."
+    )] = None,
 ) -> None:  # fmt: skip
     """Capture a physically plausible motion from each SOURCE into OUT (many: OUT/<name>/ each)."""
     from mocon.pipeline.batch import capture_batch, is_batch
@@ -73,7 +79,7 @@ def capture(
     opts = CaptureOptions(sampler=sampler, prior=prior, num_samples=n, num_saved=k, trials=trials, seed=seed,
                           threads=threads, sim=sim, camera=camera, fps=fps, max_frames=max_frames,
                           smpl_path=smpl_path, motion_prior=fit_prior, render=not no_render,
-                          progress=not quiet, verbose=verbose)  # fmt: skip
+                          progress=not quiet, verbose=verbose, max_resets=max_resets)  # fmt: skip
     if is_batch(sources):
         _report_batch(capture_batch(sources, out, opts, where(workers, ray, threads)))
     else:

@@ -321,5 +321,12 @@ drift:
   max_root_distance: 0.5 # m, horizontal distance of the root to the reference root
 restart_back: 5          # frames
 max_restarts: 10         # per trial (30: the jump still 0/2, 28 of 54 frames, 44.1 mm)
+# A trial out of restarts has failed (the paper's success rate: bench/, mocon track, mocon eval). With
+# resets left it goes on from the reference's state at the frame that failed (mocon.control.tracker
+# Tracker.reset_beam, as a trial starts; each stretch between resets gets max_restarts) and is not a
+# success: `mocon capture` uses capture_max_resets, so that a video whose track fails at 1 s still gets
+# a physical motion, and an overlay, to its end (metrics.json's `resets` lists the frames).
+max_resets: 0
+capture_max_resets: 10
 trials: 1
 checkpoint_every: 5      # frames between beam checkpoints of `mocon track`

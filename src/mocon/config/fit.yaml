@@ -106,6 +106,13 @@
 #     41.44 / 8.48 / 25.49 -> 50.17 / 41.25 / 8.87 / 23.70).
 #   vtest.avi (mocon capture of its 25-frame keypoints, 1 trial): tracked 16 -> 31 of 52 frames (1e6:
 #     36), the fitted slower toe gliding 0.71 -> 0.46 m/s (1e6: 0.43).
+#   The walk 21 m from a camera 6 m up, 19 deg down (far_camera_capture.py --distance 21 --height 6
+#     --pitch 19, 70 px/m, seeds 0-3): 71.83 / 44.61 / 9.65 / 33.32, 0.93 -> 69.00 / 45.03 / 8.84 /
+#     21.62, 0.87 (fit 55.49 / 43.30 / 36.07 / 73.25 -> 58.37 / 44.65 / 23.01 / 35.70).
+#   With control.yaml's smooth_fitted_depth 0 as well (the tracker's low-pass of the root along the
+#     depth moves the whole body, planted feet with it), seeds 0-3: the walk at 15 m 51.85 / 41.74 /
+#     9.24 / 19.24, 0.87 (49.9-54.4; smooth_fitted_depth 0 without the plant term 68.17); at 21 m 0 of 4
+#     tracked (102.2 mm); make demo 57.17 / 41.56 / 8.88 / 13.85. No one setting wins at every distance.
 # Like support it grounds the body (e_fz, world placement) at a cost in MPJPE (the far physical walk
 # leans back and rolls more: 4-5 deg in its worst seeds), so it is off; add `plant: 1.0e+5` to every
 # stage for a street camera whose person should stand on the ground.

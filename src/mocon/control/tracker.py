@@ -122,6 +122,7 @@ class TrackSettings:
     max_root_distance: float = 0.5
     restart_back: int = 5
     max_restarts: int = 10
+    max_resets: int = 0  # times a trial out of restarts goes on from the reference's state (0: it fails)
     sampling_hz: float = 30.0
     target_lead: float = 0.0  # s: PD target = q~_t (+) lead * qdot~_t (velocity feed-forward), 0 = paper
     ground_reference: str = "none"  # none | clip | stance: set the reference's feet on flat ground
@@ -163,6 +164,7 @@ class TrackSettings:
             max_root_distance=float(c["drift"]["max_root_distance"]),
             restart_back=int(c["restart_back"]),
             max_restarts=int(c["max_restarts"]),
+            max_resets=int(c["max_resets"]),
             sampling_hz=float(c["sampling_hz"]),
             target_lead=float(c.get("target_lead", 0.0)),
             ground_reference=c["ground_reference"],  # validate() turns YAML true/false into a mode
@@ -208,8 +210,8 @@ class TrackSettings:
             raise MoconError(f"lookahead.per_saved must be >= 1, got {self.lookahead_per_saved}")
         if not (np.isfinite(self.lookahead_weight) and self.lookahead_weight >= 0):
             raise MoconError(f"lookahead.weight must be a number >= 0, got {self.lookahead_weight}")
-        if self.restart_back < 1 or self.max_restarts < 0:
-            raise MoconError("restart_back must be >= 1 and max_restarts >= 0")
+        if self.restart_back < 1 or self.max_restarts < 0 or self.max_resets < 0:
+            raise MoconError("restart_back must be >= 1, max_restarts and max_resets >= 0")
         self.ground_reference = _ground_mode(self.ground_reference)
         if self.ground_reference not in GROUND_MODES:
             raise MoconError(
@@ -305,6 +307,11 @@ class TrialResult:
     def mean_loss(self) -> float:
         loss = self.diagnostics["loss"][1:]
         return float(np.mean(loss)) if loss.size else 0.0
+
+    @property
+    def resets(self) -> list[int]:
+        """The frames at which the trial went on from the reference's state (TrackSettings.max_resets)."""
+        return np.flatnonzero(self.diagnostics.get("reset", np.zeros(0))).tolist()
 
 
 @dataclass
@@ -533,6 +540,23 @@ class Tracker:
             path_costs=np.zeros(k),
         )
 
+    def reset_beam(self, t: int, previous: Beam) -> Beam:
+        """The beam of frame ``t`` that goes on from the reference's state there (as a trial starts,
+        :func:`initial_state`), continuing the least-cost path of ``previous``."""
+        k = self.settings.num_saved
+        window = max(1, int(round(self.settings.initial_com_window * self.settings.sampling_hz)))
+        state = initial_state(self.ref_states[t], self.ref_feat.com_vel[t:], window)
+        best = int(np.argmin(previous.path_costs))
+        return Beam(
+            states=np.repeat(state[None], k, axis=0),
+            parents=np.full(k, best),
+            corrections=np.zeros((k, NUM_ACTUATED_DOF)),
+            losses=np.zeros(k),
+            terms=np.zeros((k, len(TERMS))),
+            contacts=np.zeros((k, 2), dtype=bool),
+            path_costs=np.full(k, previous.path_costs[best]),
+        )
+
     def run_trial(
         self,
         seed: int,
@@ -540,7 +564,12 @@ class Tracker:
         checkpoint: Callable[[TrialState], None] | None = None,
         resume: TrialState | None = None,
     ) -> TrialResult:
-        """One trial from frame 0 (or from ``resume``), restarting on failure; the traced-back result."""
+        """One trial from frame 0 (or from ``resume``), restarting on failure; the traced-back result.
+
+        A trial out of restarts fails, or with ``max_resets`` left goes on from the reference's state at
+        the frame that failed (:meth:`reset_beam`; each stretch between resets has ``max_restarts``):
+        the output then covers the whole reference, with the reset frames in its diagnostics, and the
+        trial does not count as a success."""
         s = self.settings
         st = resume or TrialState(
             seed=seed,
@@ -555,17 +584,22 @@ class Tracker:
         failed = False
         furthest, streak = t, 0  # frame reached, restarts since it was last passed
         while t < self.num_frames:
-            nxt = self.step(st.beams[-1], t, rng, first=(t == 1))
-            if nxt is None:
-                if st.restarts >= s.max_restarts:
+            nxt = self.step(st.beams[-1], t, rng, first=(t == 1 + (st.resets[-1] if st.resets else 0)))
+            if nxt is None and st.restarts >= s.max_restarts * (len(st.resets) + 1):  # out of restarts
+                if len(st.resets) >= s.max_resets:
                     failed = True
                     break
+                st.resets.append(t)
+                nxt = self.reset_beam(t, st.beams[-1])
+                self.sampler.reset()
+            if nxt is None:
                 st.restarts += 1
                 # a failure often starts frames before it shows (a slow loss of balance): each
                 # restart that did not get past the furthest frame reached goes back further
                 streak = streak + 1 if t <= furthest else 1
                 furthest = max(furthest, t)
-                back = max(1, t - s.restart_back * (streak if s.escalate_restarts else 1))
+                first = 1 + (st.resets[-1] if st.resets else 0)  # not back across a reset
+                back = max(first, t - s.restart_back * (streak if s.escalate_restarts else 1))
                 del st.beams[back:]
                 self.sampler.reset()
                 t = back
@@ -580,7 +614,7 @@ class Tracker:
             if checkpoint:
                 checkpoint(st)
         st.rng = rng.bit_generator.state
-        return self._trace(st, success=not failed)
+        return self._trace(st, success=not failed and not st.resets)
 
     def _trace(self, st: TrialState, success: bool) -> TrialResult:
         beams = st.beams
@@ -604,6 +638,7 @@ class Tracker:
         diag["contact_left"], diag["contact_right"] = contacts[:, 0], contacts[:, 1]
         corrections = np.stack([beams[t].corrections[path[t]] for t in range(f)])
         diag["correction_norm"] = np.linalg.norm(corrections, axis=1)
+        diag["reset"] = np.isin(np.arange(f), st.resets)
         return TrialResult(success, f, st.restarts, states, diag, st.seed, corrections)
 
     def track(
@@ -620,7 +655,7 @@ class Tracker:
         return self.finish(results)
 
     def finish(self, results: list[TrialResult]) -> TrackResult:
-        best = min(results, key=lambda r: (not r.success, -r.frames_done, r.mean_loss))
+        best = min(results, key=lambda r: (not r.success, -r.frames_done, len(r.resets), r.mean_loss))
         out = self.dyn.to_motion(best.states, self.ref)
         out.contacts = np.stack([best.diagnostics["contact_left"], best.diagnostics["contact_right"]], 1)
         out.source = f"tracked:{self.ref.source}"
@@ -638,6 +673,7 @@ class TrialState:
     beams: list[Beam]
     restarts: int
     rng: dict[str, Any]
+    resets: list[int] = field(default_factory=list)  # frames at which the trial went on from the reference
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Atomically write the state (npz; the generator state as JSON text)."""
@@ -645,6 +681,7 @@ class TrialState:
             "seed": np.array(self.seed),
             "restarts": np.array(self.restarts),
             "rng": np.array(json.dumps(self.rng)),
+            "resets": np.array(self.resets, dtype=int),
         }
         for name in BEAM_FIELDS:
             arrays[name] = np.stack([getattr(b, name) for b in self.beams])
@@ -662,7 +699,8 @@ class TrialState:
                 "delete the checkpoint folder to start the tracking afresh"
             )
         beams = [Beam(*(d[n][i] for n in BEAM_FIELDS)) for i in range(d["states"].shape[0])]
-        return cls(int(d["seed"]), beams, int(d["restarts"]), json.loads(str(d["rng"])))
+        resets = d["resets"].astype(int).tolist() if "resets" in d else []
+        return cls(int(d["seed"]), beams, int(d["restarts"]), json.loads(str(d["rng"])), resets)
 
 
 def _ground_mode(value: Any) -> str:

@@ -8,7 +8,10 @@ Stages, each writing its result into the output folder so that a rerun skips wha
    ground (:func:`mocon.kinematic.synthetic.place_on_ground`). SMPL betas cannot be carried onto the
    free body model, so an SMPL motion without SMPL model files is posed with FreeBody's mean shape;
 2. character for the reference's shape and tracking with the sampler (default: ``default_sampler``),
-   resumable in ``checkpoint/`` (:mod:`mocon.pipeline.tracking`);
+   resumable in ``checkpoint/`` (:mod:`mocon.pipeline.tracking`). A trial that runs out of restarts goes
+   on from the reference's state at the frame it failed, at most ``capture_max_resets`` times
+   (``control.yaml``; ``metrics.json``'s ``resets`` lists the frames, and such a trial is not a success),
+   so that a long video gets a physical motion to its end;
 3. exports: ``physical.npz`` (SMPL layout), ``physical.bvh``, ``diagnostics.npz``/``.csv``,
    ``metrics.json``, ``video.mp4`` (reference and physical side by side; over the video frames for video
    input) and ``report.html``.
@@ -17,12 +20,13 @@ Stages, each writing its result into the output folder so that a rerun skips wha
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from mocon import config as mconfig
 from mocon.body import load_body_model
 from mocon.body.model import BodyModel
 from mocon.errors import MoconError
@@ -57,6 +61,7 @@ class CaptureOptions:
     render: bool = True
     progress: bool = True
     verbose: bool = False  # let the detector's own (MediaPipe) log lines through to stderr
+    max_resets: int | None = None  # None: control.yaml's capture_max_resets (0: a failed trial stops)
 
 
 @dataclass
@@ -67,6 +72,7 @@ class CaptureResult:
     metrics: dict[str, dict[str, float]]
     out_dir: Path
     files: dict[str, Path]
+    resets: list[int] = field(default_factory=list)  # frames the best trial went on from the reference
 
 
 def _read_motion(path: Path, fps: float) -> Motion:
@@ -218,8 +224,9 @@ def capture(
         kp = Keypoints2D(track.keypoints[:n, :, :2], track.keypoints[:n, :, 2])
     # a reference fitted from 2D keypoints jitters: it is low-passed before tracking, and tracked with
     # control.yaml's `fitted` settings
+    resets = mconfig.load("control")["capture_max_resets"] if opts.max_resets is None else opts.max_resets
     settings = TrackSettings.from_config(fitted=track is not None, num_samples=opts.num_samples,
-                                         num_saved=opts.num_saved)  # fmt: skip
+                                         num_saved=opts.num_saved, max_resets=int(resets))  # fmt: skip
     meta = {"source": str(src.resolve()), "sampler": opts.sampler, "n": settings.num_samples,
             "k": settings.num_saved, "trials": opts.trials, "seed": opts.seed,
             "prior": None if opts.prior is None else str(opts.prior), "sim": opts.sim}  # fmt: skip
@@ -265,14 +272,15 @@ def capture(
     if gt_joints is not None:
         rows["ground truth"] = row(gt_joints, reference30.fps)
     summary = {"success_rate": result.success_rate, "frames": physical.num_frames,
-               "frames_reference": reference30.num_frames, "sampler": opts.sampler, "rows": rows}  # fmt: skip
+               "frames_reference": reference30.num_frames, "resets": result.best.resets,
+               "sampler": opts.sampler, "rows": rows}  # fmt: skip
     with atomic_path(files["metrics"]) as tmp:
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
 
     if opts.render:
         files |= render_outputs(out, body, reference30, physical, video, camera, rows, summary, opts,
                                 video_start=start)  # fmt: skip
-    return CaptureResult(reference30, physical, result.success_rate, rows, out, files)
+    return CaptureResult(reference30, physical, result.success_rate, rows, out, files, result.best.resets)
 
 
 def render_outputs(
