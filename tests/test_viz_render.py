@@ -64,6 +64,12 @@ def test_a_physical_motion_that_ended_early_is_labelled_so():
     assert render.physical_label(25, 26, 30.0) == "physical   0.83 s"
     assert render.physical_label(26, 26, 30.0) == "physical  track ended at 0.83 s"
     assert render.physical_label(72, 26, 30.0) == "physical  track ended at 0.83 s"
+    # a capture that went on from the reference at frame 16 says so for half a second
+    assert render.physical_label(15, 52, 30.0, [16]) == "physical   0.50 s"
+    reset = "physical   0.53 s  reset onto the reference at 0.53 s"
+    assert render.physical_label(16, 52, 30.0, [16]) == reset
+    assert render.physical_label(30, 52, 30.0, [16]).endswith("reset onto the reference at 0.53 s")
+    assert render.physical_label(31, 52, 30.0, [16]) == "physical   1.03 s"
 
 
 def test_video_overlay_through_the_capture_camera(tmp_path, char, walk):

@@ -402,11 +402,15 @@ def _label(img: np.ndarray, text: str) -> np.ndarray:
     return np.asarray(pil)
 
 
-def physical_label(i: int, n_physical: int, fps: float) -> str:
+def physical_label(i: int, n_physical: int, fps: float, resets: Sequence[int] = ()) -> str:
     """The physical panel's label at output frame ``i``: its time, or, past the physical motion's
-    ``n_physical`` frames (a track that failed), when it ended (the panel holds its last pose)."""
+    ``n_physical`` frames (a track that failed), when it ended (the panel holds its last pose); for half
+    a second from each of the ``resets`` frames (a capture that went on from the reference's state
+    there) it says so."""
     if i < n_physical:
-        return f"physical  {i / fps:5.2f} s"
+        reset = [r for r in resets if r <= i < r + 0.5 * fps]
+        note = f"  reset onto the reference at {reset[-1] / fps:.2f} s" if reset else ""
+        return f"physical  {i / fps:5.2f} s{note}"
     return f"physical  track ended at {(n_physical - 1) / fps:.2f} s"
 
 
@@ -455,6 +459,7 @@ def render_frames(
     antialias: bool = False,
     labels: bool = True,
     max_frames: int | None = None,
+    resets: Sequence[int] = (),
 ) -> tuple[Iterator[np.ndarray], int, tuple[int, int]]:
     """The frames of :func:`render_side_by_side` (module docstring), lazily.
 
@@ -526,7 +531,7 @@ def render_frames(
                 img = scene.render_3d(width, height, look_ref[ir], view, "reference")
                 panels.append(_label(img, "reference (kinematic)") if labels else img)
                 img = scene.render_3d(width, height, look_phys[ip], view, "physical")
-                panels.append(_label(img, physical_label(i, len(q_phys), fps)) if labels else img)
+                panels.append(_label(img, physical_label(i, len(q_phys), fps, resets)) if labels else img)
                 yield np.concatenate(panels, axis=1)
         finally:
             scene.close()
@@ -559,6 +564,7 @@ def render_side_by_side(
     labels: bool = True,
     max_frames: int | None = None,
     progress: bool = True,
+    resets: Sequence[int] = (),
 ) -> RenderResult:
     """Render the reference and the physical motion of ``character`` (a
     :class:`mocon.character.Character`, on ``terrain``: a :mod:`mocon.sim.terrain` object, None = flat
@@ -568,7 +574,8 @@ def render_side_by_side(
     ``camera`` (default: :meth:`Camera.default_for_image`); the physical character is blended over
     it in an extra first panel. Video frame ``k`` is at time ``k / video_fps`` (default: the file's
     frame rate, else ``fps``), motion frames at ``i / fps``: each output frame shows the latest
-    video frame at its time. ``width`` x ``height`` is the size of one 3D panel.
+    video frame at its time. ``width`` x ``height`` is the size of one 3D panel. ``resets``: frames
+    at which the physical motion was put back on the reference (their labels say so).
     """
     from tqdm import tqdm
 
@@ -577,7 +584,7 @@ def render_side_by_side(
         character, reference, physical, video_frames=video_frames, camera=camera, fps=fps,
         video_fps=video_fps, terrain=terrain, width=width, height=height, view=view,
         overlay_alpha=overlay_alpha, shadows=shadows, antialias=antialias, labels=labels,
-        max_frames=max_frames,
+        max_frames=max_frames, resets=resets,
     )  # fmt: skip
     rate = float(reference.fps if fps is None else fps)
     with tqdm(total=n, desc="render", unit="frame", disable=not progress, leave=False) as bar:
