@@ -176,6 +176,7 @@ def test_a_distant_person_stands_on_the_ground(body):
         cfg = FitConfig.default(sdf_resolution=32)
         for stage in cfg.stages:
             stage.support = 1e5 * on  # off by default (fit.yaml: the physical motion gains nowhere)
+            stage.plant = 0.0  # the support term alone (the plant term grounds a person this far too)
         r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=cfg, progress=False)
         joints = synthetic.pose(r.motion, body).joints.numpy()
         toe[on] = float(np.median(joints[:, [10, 11], 2].min(axis=1)))

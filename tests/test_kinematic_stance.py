@@ -1,5 +1,7 @@
 """Planted feet from 2D keypoints (mocon.kinematic.stance) and the fit's plant term."""
 
+import math
+
 import numpy as np
 import torch
 
@@ -89,7 +91,7 @@ def test_planted_feet_place_a_distant_fit():
     still = (speed < 0.2) & (truth[1:, [7, 8], 2] < truth[:, [7, 8], 2].min() + 0.03)
     world, glide = {}, {}
     for weight in (0.0, 1e5):
-        cfg = FitConfig.default(sdf_resolution=64)
+        cfg = FitConfig.default(sdf_resolution=64, plant_max_scale=math.inf)  # this view is 96 px/m
         for stage in cfg.stages:
             stage.plant = weight
         r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=cfg, progress=False)
@@ -100,3 +102,19 @@ def test_planted_feet_place_a_distant_fit():
         assert (weight > 0) == ("plant" in r.history[-1])
     assert world[1e5] < 0.85 * world[0.0], world
     assert glide[1e5] < 0.9 * glide[0.0], glide
+
+
+def test_the_plant_term_acts_on_a_person_small_in_the_image_only():
+    """fit.yaml's plant weights act below plant_max_scale px/m at the initial pelvis: on the walk 21 m
+    from a street camera (f 960 px, ~46 px/m), not 15 m from a wider one (~96 px/m)."""
+    body = body_model()
+    walk = synthetic.place_on_ground(load_deepmimic("walk", fps=30.0, body=body), body)
+    truth = synthetic.pose(walk, body).joints.numpy()
+    for distance, height, pitch, focal, on in ((21.0, 6.0, 19.0, 960.0, True),
+                                               (15.0, 4.0, 12.0, fov_focal(1280, 720), False)):  # fmt: skip
+        cam = synthetic.pitched_camera(truth, distance, -60.0, height, pitch, focal)
+        obs = synthetic.observe(walk, body, cam, noise_px=2.0, dropout=0.05, seed=0)
+        cfg = FitConfig.default(iterations_scale=0.1, sdf_resolution=32, motion_prior="none")
+        assert all(stage.plant > 0 for stage in cfg.stages) and 46 < cfg.plant_max_scale < 96
+        r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=cfg, progress=False)
+        assert all(("plant" in h) == on for h in r.history), distance

@@ -113,15 +113,19 @@
 #     depth moves the whole body, planted feet with it), seeds 0-3: the walk at 15 m 51.85 / 41.74 /
 #     9.24 / 19.24, 0.87 (49.9-54.4; smooth_fitted_depth 0 without the plant term 68.17); at 21 m 0 of 4
 #     tracked (102.2 mm); make demo 57.17 / 41.56 / 8.88 / 13.85. No one setting wins at every distance.
-# Like support it grounds the body (e_fz, world placement) at a cost in MPJPE (the far physical walk
-# leans back and rolls more: 4-5 deg in its worst seeds), so it is off; add `plant: 1.0e+5` to every
-# stage for a street camera whose person should stand on the ground.
+# Like support it grounds the body (e_fz, world placement); where the person is seen larger it costs
+# MPJPE (the physical walk at 15 m, 98 px/m, leans back and rolls more: 4-5 deg in its worst seeds),
+# where smaller (21 m, 70 px/m; vtest.avi, 48 px/m) it gains on every measure but PA-MPJPE (+0.4). So
+# it is on (1e5 in every stage) only for a person smaller in the image than interaction.plant_max_scale
+# px/m (80, between those two views; at the initial pelvis): make demo (333 px/m), the walk at 15 m
+# and bench/fit_real.py (~490 px/m) fit as before. vtest.avi with it (and capture's resets): one reset
+# at frame 31 of 52 (16 without), the overlay on the walker in every frame viewed (0-17).
 stages:
-  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0}
-  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0}
-  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0}
+  - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0, plant: 1.0e+5}
+  - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, plant: 1.0e+5}
+  - {name: stage3, data: 1.0, pose_prior: 57.4,   shape_prior: 10.0,  smooth: 250.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, plant: 1.0e+5}
+  - {name: stage4, data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 200.0,  interaction: 4500.0, iterations: 40, residual: 100.0, penetration: 100000.0, skate: 10000.0, plant: 1.0e+5}
+  - {name: floor,  data: 1.0, pose_prior: 1.78,   shape_prior: 5.0,   smooth: 2000.0, interaction: 0.0,    iterations: 20, residual: 100.0, penetration: 1.0e+7, skate: 10000.0, floor: true, foot_turn: 1.0, plant: 1.0e+5}
 
 optimizer:
   history_size: 20        # L-BFGS memory
@@ -233,6 +237,7 @@ interaction:
   plant_speed: 1.0
   plant_window: 0.33
   plant_min_duration: 0.1
+  plant_max_scale: 80.0   # px/m at the person: the plant term acts on a person smaller in the image
   sdf_resolution: 256     # grid points per axis (paper: 256^3)
   sdf_margin: 0.6         # the SDF box is the stage-3 feet's bounding box grown by this (metres)
   # Sole points when the body model gives no link boxes: offsets in the ankle / foot joint frames.

@@ -47,7 +47,8 @@ jump's) is free. A distant person's monocular depth trades their height above th
 size: with the contact term alone the fit of a walk 21 m from a street camera stood ~1 m nearer along
 the rays at the right size, its feet 0.3-0.5 m up, and gliding where its legs did not step.
 The plant term (ours, :func:`plant_term`, a contact constraint as in HuMoR or PhysCap with the contacts
-seen in the image; off in the shipped ``fit.yaml``, where the measurements are) holds each foot ``f``
+seen in the image; on only for a person smaller in the image than ``plant_max_scale`` px/m at the
+initial pelvis, where the measurements in ``fit.yaml`` showed a gain) holds each foot ``f``
 in the frames ``P_f`` in which :func:`mocon.kinematic.stance.planted_feet` sees its ankle keypoint
 stand still: its ankle joint ``a`` does not move and its lower sole point ``x`` lies on the surface,
 neither term gated by the current height (the skating term's weight fades as a foot rises, so a foot
@@ -173,6 +174,7 @@ class FitConfig:
     plant_speed: float = 1.0  # torso lengths per s: an ankle keypoint slower than this is planted
     plant_window: float = 0.33  # s: the ankle keypoint's image speed is taken over this span
     plant_min_duration: float = 0.1  # s: shorter runs of still frames are not a plant
+    plant_max_scale: float = math.inf  # px/m: the plant term acts on a person smaller than this in the image
     sdf_resolution: int = 256
     sdf_margin: float = 0.6
     ankle_sole_offset: Sequence[float] = (0.0, -0.07, -0.02)
@@ -728,6 +730,8 @@ def fit(
     prob = _Problem(kp, conf, camera, body, poses0, trans0, shape0, cfg, prior, fps=fps)
     history: list[dict[str, float]] = []
     stages = [s for s in cfg.stages if scene is not None or not s.floor]  # no scene: no floor to clear
+    if float(np.median(camera.pixels_per_metre(trans0))) >= cfg.plant_max_scale:  # a person seen large
+        stages = [replace(s, plant=0.0) for s in stages]
     total_iters = sum(s.iterations for s in stages)
     bar = tqdm(total=total_iters, desc="fit", unit="it", disable=not progress, leave=False)
     try:
