@@ -119,7 +119,7 @@
 # it is on (1e5 in every stage) only for a person smaller in the image than interaction.plant_max_scale
 # px/m (80, between those two views; at the initial pelvis): make demo (333 px/m), the walk at 15 m
 # and bench/fit_real.py (~490 px/m) fit as before. vtest.avi with it (and capture's resets): one reset
-# at frame 31 of 52 (16 without), the overlay on the walker in every frame viewed (0-17).
+# at frame 28 of 52 (16 without), the overlay on the walker in every video frame (0-17, viewed zoomed).
 stages:
   - {name: stage1, data: 1.0, pose_prior: 4040.0, shape_prior: 100.0, smooth: 1000.0, interaction: 0.0, iterations: 30, penetration: 10000.0, plant: 1.0e+5}
   - {name: stage2, data: 1.0, pose_prior: 404.0,  shape_prior: 50.0,  smooth: 500.0,  interaction: 0.0, iterations: 30, penetration: 10000.0, plant: 1.0e+5}
