@@ -1,7 +1,8 @@
 """The fit's plant term (mocon.kinematic.fit.plant_term) on the DeepMimic walk seen by street cameras.
 
 Each view's keypoints (Gaussian noise, 5% drop-outs, the true camera) are fitted with the shipped
-configuration and the plant term at each ``--weights`` value in every stage (0: the shipped fit), on a
+configuration and the plant term at each ``--weights`` value in every stage (0: without it; at any
+image scale, where the shipped fit has it below ``plant_max_scale`` only), on a
 ground plane (SDF ``--sdf-resolution``). Prints per view and weight the world MPJPE (no root
 alignment), MPJPE, PA-MPJPE (mm), the fitted ankle's median horizontal speed in the frames where the
 true ankle stands (m/s) and the lower toe joint's median height (m; the truth's ~0.03), and the
@@ -13,6 +14,7 @@ planted-foot detector's precision and recall against those frames.
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
@@ -59,7 +61,8 @@ def main() -> None:
               f"{noise:g} px noise; planted feet seen: precision {hit / max(1, seen.sum()):.2f}, "
               f"recall {hit / max(1, still.sum()):.2f}")  # fmt: skip
         for weight in args.weights:
-            cfg = FitConfig.default(sdf_resolution=args.sdf_resolution)
+            # at any image scale (fit.yaml's plant_max_scale would leave the nearer views without it)
+            cfg = FitConfig.default(sdf_resolution=args.sdf_resolution, plant_max_scale=math.inf)
             for stage in cfg.stages:
                 stage.plant = weight
             r = fit(obs.track(), cam, body, scene=plane_mesh(0.0), config=cfg, progress=False)
