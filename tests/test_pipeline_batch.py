@@ -99,8 +99,10 @@ def test_ray_batch_gives_the_files_of_single_captures(ray_batch, singles, inputs
     rows = _summary(ray_batch)
     assert list(rows) == list(CLIPS)
     for name, row in rows.items():
-        frames = json.loads((singles / name / "metrics.json").read_text())["frames"]  # as tracked alone
+        alone = json.loads((singles / name / "metrics.json").read_text())  # as tracked alone
+        frames = alone["frames"]
         assert row["status"] == "done" and int(row["frames"]) == frames > 0 and row["error"] == ""
+        assert int(row["resets"]) == len(alone["resets"])
         assert float(row["seconds"]) > 0 and row["penetration"] != ""
     html = (ray_batch / "index.html").read_text()
     assert all(f"{c}/log.txt" in html for c in CLIPS)

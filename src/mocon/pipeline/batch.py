@@ -4,8 +4,9 @@ Each input is captured by :func:`mocon.pipeline.capture.capture` into ``OUT/<inp
 name without its suffix) exactly as one input is, as one job of :mod:`mocon.distribute` (this process,
 local worker processes or Ray tasks). Besides its outputs each input's folder holds ``log.txt`` (the
 job's own progress and, on failure, its traceback) and ``status.json`` (status, error, frames, success
-rate, the physical motion's metrics, seconds, host, the options it ran with). ``OUT/summary.csv`` has one
-row per input and ``OUT/index.html`` links the inputs' reports; both are rewritten as inputs finish.
+rate, the reset frames, the physical motion's metrics, seconds, host, the options it ran with).
+``OUT/summary.csv`` has one row per input and ``OUT/index.html`` links the inputs' reports; both are
+rewritten as inputs finish.
 
 A rerun skips the inputs whose ``status.json`` says done with the same options; the others (failed,
 interrupted, killed) run again and resume from what their folder holds (the reference, the finished
@@ -102,9 +103,10 @@ def options_key(opts: CaptureOptions) -> dict[str, Any]:
 def capture_job(
     opts: CaptureOptions, *, source: Path, out: Path, camera: Path | None = None
 ) -> dict[str, Any]:
-    """One input's capture (the job's function): frames, success rate and the physical motion's metrics."""
+    """One input's capture (the job's function): frames, success rate, resets (the frames at which the
+    track went on from the reference) and the physical motion's metrics."""
     res = capture(source, out, replace(opts, camera=camera))
-    return {"frames": res.physical.num_frames, "success": res.success_rate,
+    return {"frames": res.physical.num_frames, "success": res.success_rate, "resets": res.resets,
             "metrics": res.metrics[PHYSICAL_ROW]}  # fmt: skip
 
 
@@ -118,23 +120,25 @@ def _status(path: Path) -> dict[str, Any] | None:
 def _record(name: str, source: Path, outcome: Outcome, opts: CaptureOptions) -> dict[str, Any]:
     value = outcome.value or {}
     return {"name": name, "input": str(source), "status": outcome.status, "error": outcome.error,
-            "frames": value.get("frames"), "success": value.get("success"),
+            "frames": value.get("frames"), "success": value.get("success"), "resets": value.get("resets"),
             "metrics": value.get("metrics", {}), "seconds": round(outcome.seconds, 3), "host": outcome.host,
             "transfer": outcome.transfer, "options": options_key(opts)}  # fmt: skip
 
 
 def summary_csv(rows: Sequence[dict[str, Any]]) -> str:
-    """``summary.csv``: name, input, status, frames, success, the metrics (union, in first-seen order),
-    seconds, host, error."""
+    """``summary.csv``: name, input, status, frames, success, resets (their number), the metrics (union,
+    in first-seen order), seconds, host, error."""
     metrics: list[str] = []
     for r in rows:
         metrics += [k for k in r.get("metrics") or {} if k not in metrics]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["name", "input", "status", "frames", "success", *metrics, "seconds", "host", "error"])
+    head = ["name", "input", "status", "frames", "success", "resets", *metrics, "seconds", "host", "error"]
+    w.writerow(head)
     for r in rows:
         m = r.get("metrics") or {}
-        cells = [r["name"], r["input"], r["status"], r.get("frames"), r.get("success"),
+        resets = None if r.get("resets") is None else len(r["resets"])
+        cells = [r["name"], r["input"], r["status"], r.get("frames"), r.get("success"), resets,
                  *[m.get(k) for k in metrics], r.get("seconds"), r.get("host"), r.get("error")]  # fmt: skip
         w.writerow(["" if c is None else (f"{c:.6g}" if isinstance(c, float) else c) for c in cells])
     return buf.getvalue()
