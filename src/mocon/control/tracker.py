@@ -584,7 +584,7 @@ class Tracker:
         failed = False
         furthest, streak = t, 0  # frame reached, restarts since it was last passed
         while t < self.num_frames:
-            nxt = self.step(st.beams[-1], t, rng, first=(t == 1 + (st.resets[-1] if st.resets else 0)))
+            nxt = self.step(st.beams[-1], t, rng, first=(t == st.first_searched))
             if nxt is None and st.restarts >= s.max_restarts * (len(st.resets) + 1):  # out of restarts
                 if len(st.resets) >= s.max_resets:
                     failed = True
@@ -598,8 +598,7 @@ class Tracker:
                 # restart that did not get past the furthest frame reached goes back further
                 streak = streak + 1 if t <= furthest else 1
                 furthest = max(furthest, t)
-                first = 1 + (st.resets[-1] if st.resets else 0)  # not back across a reset
-                back = max(first, t - s.restart_back * (streak if s.escalate_restarts else 1))
+                back = max(st.first_searched, t - s.restart_back * (streak if s.escalate_restarts else 1))
                 del st.beams[back:]
                 self.sampler.reset()
                 t = back
@@ -674,6 +673,11 @@ class TrialState:
     restarts: int
     rng: dict[str, Any]
     resets: list[int] = field(default_factory=list)  # frames at which the trial went on from the reference
+
+    @property
+    def first_searched(self) -> int:
+        """The first frame searched since the start or the last reset (restarts go no further back)."""
+        return 1 + (self.resets[-1] if self.resets else 0)
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Atomically write the state (npz; the generator state as JSON text)."""

@@ -105,7 +105,7 @@ from mocon.errors import MoconError
 from mocon.kinematic.camera import Camera
 from mocon.kinematic.motion_prior import MotionVAE, load_prior
 from mocon.kinematic.sdf import SceneSDF, geman_mcclure
-from mocon.kinematic.stance import planted_feet
+from mocon.kinematic.stance import fill_nearest, planted_feet
 from mocon.motion import Motion
 
 # Keypoints used by the initialisation (COCO-17): face (0-4), shoulders (5, 6), hips (11, 12).
@@ -376,16 +376,6 @@ def _gmof(r2: torch.Tensor, sigma: float) -> torch.Tensor:
     return s2 * r2 / (s2 + r2)
 
 
-def _fill_nearest(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
-    """Replace invalid rows by the value of the nearest valid frame."""
-    idx = np.flatnonzero(valid)
-    t = np.arange(len(values))
-    nearest = idx[np.clip(np.searchsorted(idx, t), 0, len(idx) - 1)]
-    prev = idx[np.clip(np.searchsorted(idx, t) - 1, 0, len(idx) - 1)]
-    choose = np.where(np.abs(prev - t) <= np.abs(nearest - t), prev, nearest)
-    return values[choose]
-
-
 # ------------------------------------------------------------------------------------ initialisation
 def initialise(
     kp: np.ndarray, camera: Camera, body: BodyModel, cfg: FitConfig
@@ -413,7 +403,7 @@ def initialise(
     if not valid.any():
         raise MoconError("keypoints: no frame has a confident shoulder and hip on the same side")
     depth = np.where(valid, camera.focal * torso3d / np.maximum(torso_px, 1e-6), 0.0)
-    depth = _fill_nearest(depth, valid)
+    depth = fill_nearest(depth, valid)
     w = min(cfg.depth_median_window, T if T % 2 else T - 1)
     if w > 1:
         depth = median_filter(depth, size=w, mode="nearest")
@@ -425,7 +415,7 @@ def initialise(
     hip_px = (wl[:, None] * kp[:, L_HIP, :2] + wr[:, None] * kp[:, R_HIP, :2]) / denom
     if not hip_ok.any():
         raise MoconError("keypoints: no frame has a confident hip")
-    hip_px = _fill_nearest(hip_px, hip_ok)
+    hip_px = fill_nearest(hip_px, hip_ok)
     hip_world = camera.back_project(hip_px, depth)
     trans = hip_world - hip_mid_rest  # standing upright: the hip midpoint sits at pelvis + (hip_mid - pelvis)
     del pelvis_rest

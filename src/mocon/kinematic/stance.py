@@ -19,9 +19,22 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import median_filter
 
+from mocon.body.skeleton import COCO17_NAMES
+
 # COCO-17: left / right ankle; shoulders and hips (torso length).
-ANKLE_KEYPOINTS: tuple[int, int] = (15, 16)
-SHOULDERS, HIPS = (5, 6), (11, 12)
+ANKLE_KEYPOINTS = tuple(COCO17_NAMES.index(n) for n in ("left_ankle", "right_ankle"))
+SHOULDERS = tuple(COCO17_NAMES.index(n) for n in ("left_shoulder", "right_shoulder"))
+HIPS = tuple(COCO17_NAMES.index(n) for n in ("left_hip", "right_hip"))
+
+
+def fill_nearest(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Replace invalid rows by the value of the nearest valid frame (the earlier one on a tie)."""
+    idx = np.flatnonzero(valid)
+    t = np.arange(len(values))
+    nearest = idx[np.clip(np.searchsorted(idx, t), 0, len(idx) - 1)]
+    prev = idx[np.clip(np.searchsorted(idx, t) - 1, 0, len(idx) - 1)]
+    choose = np.where(np.abs(prev - t) <= np.abs(nearest - t), prev, nearest)
+    return values[choose]
 
 
 def torso_lengths(kp: np.ndarray, min_confidence: float, window: int) -> np.ndarray:
@@ -32,9 +45,7 @@ def torso_lengths(kp: np.ndarray, min_confidence: float, window: int) -> np.ndar
     length = np.linalg.norm(mid(SHOULDERS) - mid(HIPS), axis=1)
     if not seen.any():
         return np.full(len(kp), np.nan)
-    idx = np.flatnonzero(seen)
-    nearest = idx[np.abs(np.arange(len(kp))[:, None] - idx[None]).argmin(axis=1)]
-    return median_filter(length[nearest], size=max(1, window), mode="nearest")
+    return median_filter(fill_nearest(length, seen), size=max(1, window), mode="nearest")
 
 
 def planted_feet(

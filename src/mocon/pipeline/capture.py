@@ -307,7 +307,7 @@ def render_outputs(
         frames, video_fps = islice(read_video(video), video_start, None), video_info(video).fps or None
     render_side_by_side(character, reference, physical, video_path, video_frames=frames,
                         camera=camera if video is not None else None, progress=opts.progress,
-                        video_fps=video_fps, resets=summary.get("resets", ()))  # fmt: skip
+                        video_fps=video_fps, resets=summary["resets"])  # fmt: skip
     rest = body.rest_joints(body.zero_shape().new_tensor(physical.shape)).detach().numpy()
     plots = standard_plots({"reference": reference, "physical": physical}, rest)
     info = {k: v for k, v in summary.items() if k != "rows"}
