@@ -28,6 +28,7 @@ def _features(c: int = 4, seed: int = 0) -> Features:
         joint_vel=rng.normal(size=(c, 24, 3)),
         com=rng.normal(size=(c, 3)),
         com_vel=rng.normal(size=(c, 3)),
+        ang_mom=rng.normal(size=(c, 3)),
         keypoints=rng.normal(size=(c, 17, 3)) + np.array([0.0, 0.0, 4.0]),
     )
 
@@ -90,6 +91,15 @@ def test_balance_ignores_vertical_and_uses_end_effectors():
     sim.com = sim.com + np.array([0.1, 0.0, 7.0])  # CoM shifted 0.1 m in x: 5 effectors x 0.01
     ee, _ = loss_ban(sim, ref)
     np.testing.assert_allclose(ee, [0.05])
+
+
+def test_spin_term_is_the_squared_angular_momentum_difference():
+    ref = _features(1)[0]
+    sim = _features(2)[np.array([0, 0])]
+    sim.com = sim.com.copy()
+    sim.com[1] += 1.0  # where the body is does not matter, only its spin
+    sim.ang_mom = np.stack([ref.ang_mom, ref.ang_mom + np.array([0.0, 0.3, -0.4])])
+    np.testing.assert_allclose(loss_terms(sim, ref)["ban_ang_mom"], [0.0, 0.25])
 
 
 def test_reprojection_confidence_weighted():

@@ -87,6 +87,28 @@ def test_frame_batch_contents(sim):
     np.testing.assert_allclose(fb.joints[:, :, 0], fb.state[:, :, 0:3], atol=1e-15)
 
 
+def test_angular_momentum_is_kept_in_flight_and_changed_on_the_ground(sim):
+    """In the air no PD torque changes the body's spin about its centre of mass (the limbs move, the
+    centroidal angular momentum of FrameBatch.ang_mom stays); a body pushing on the ground changes it."""
+    rng = np.random.default_rng(5)
+    air = _starts(sim, k=2)
+    air[:, 2] += 2.0
+    air[:, 57 + 3 : 57 + 6] = [0.5, -1.0, 0.3]  # the root spinning
+    start = sim.kin(*sim.map.to_mujoco(air))["ang_mom"]
+    targets = rng.normal(scale=0.1, size=(2, 3, 51))
+    fb = sim.frame(air, targets)
+    assert fb.valid.all()
+    moved = np.abs(fb.state[:, :, 6:57] - air[:, None, 6:57]).max()
+    assert moved > 0.05  # the joints did move
+    assert np.abs(start).max() > 0.15
+    # kept to the integrator's error (and the joints' armature, which no body carries): 1 % here
+    np.testing.assert_allclose(fb.ang_mom, np.repeat(start[:, None], 3, axis=1), atol=4e-3)
+    ground = _starts(sim, k=2)
+    fb = sim.frame(ground, targets)
+    before = sim.kin(*sim.map.to_mujoco(ground))["ang_mom"]
+    assert np.abs(fb.ang_mom - before[:, None]).max() > 0.02
+
+
 def test_exploded_candidates_are_flagged(sim, capfd, caplog):
     """Blown-up candidates are flagged invalid; MuJoCo's warning about them goes to the debug log, not
     the terminal."""

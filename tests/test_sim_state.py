@@ -74,6 +74,8 @@ def test_kinematics_matches_mujoco(setup):
         pelvis = model.body("pelvis").id
         np.testing.assert_allclose(out["com"][i], d.subtree_com[pelvis], atol=1e-12)
         np.testing.assert_allclose(out["com_vel"][i], d.subtree_linvel[pelvis], atol=1e-12)
+        mass = model.body_subtreemass[pelvis]
+        np.testing.assert_allclose(out["ang_mom"][i], d.subtree_angmom[pelvis] / mass, atol=1e-10)
         for j, name in enumerate(("pelvis", "left_foot", "right_hand", "head")):
             sid = model.site(name).id
             jj = [0, 10, 23, 15][j]

@@ -242,6 +242,22 @@ weights:
   # elliptic cone shares it with sliding): seeds 0-7 53.67 / 42.66 / 9.33 / 23.07 (seeds 0-3 51.1,
   # 4-7 56.2); 0.01 / 0.1 / condim 3 (seeds 0-3) 53.2 / 53.0 / 53.7 against 54.0: no change.)
   foot_slide: 0.0
+  # ||h - h~||^2, h = L / M the centroidal angular momentum per kg, (m^2/s)^2 (ours, mocon.control.losses).
+  # The tracked jump (0 of 2, 32 of 54 frames) leaves the ground spinning forward, h_y = +0.12 m^2/s
+  # against the reference's -0.07..-0.18, and tumbles in its flight; its push-off is also weak (the
+  # ankles never extend: -0.21 rad at take-off against the reference's +0.20; knees 0.1-0.17 rad more
+  # bent), so the centre of mass peaks 10 cm low, lands 4 frames early with the legs not yet brought
+  # forward, and cannot brake its 1.3 m/s. Uniform, N=1000, K=20, 2 trials (bench/fidelity.py; success,
+  # frames reached where 0/2, MPJPE / W-MPJPE / e_S mm, skating):
+  #   0      walk 2/2 20.3 / 73.3 / 7.48, 0.91; run 2/2 50.1 / 205.5 / 14.84; jump 32 of 54; kick 28 of 47;
+  #          punch 2/2 30.2
+  #   200    walk 2/2 25.8 / 76.8 / 8.65, 0.83; run 1/2 61.9; jump 50 of 54; kick 1/2 70.7; punch 2/2 30.5
+  #   1000   walk 2/2 27.2 / 129.0 / 10.32, 0.88; run 1/2 65.1; jump 50 of 54 (h_y in flight 0.01 against
+  #          0.12: no tumble; it fails braking after the landing); kick 28 of 47; punch 2/2 36.5
+  # Counted only in the reference's flight (its lowest point above 1.5 cm): 200 jump 36 of 54, run 1/2
+  # 64.0; 1000 jump 43, run 5/6 61.4 mm against 5/6 50.5 (seeds 0-5), spinkick 0/2 (29 of 39). Further
+  # through the jump, worse on the walk and the run in every form: off.
+  ban_ang_mom: 0.0
 
 # Samplers. Corrections are added to the reference's 51-D axis-angle joint pose (17 movable joints,
 # skeleton.MOVABLE_SMPL order); bounds per joint are in character.yaml (supplement, Table "bounds").

@@ -10,8 +10,8 @@ backward one.
 
 Features of states (reference or simulated) come from the simulator's vectorised forward kinematics,
 so reference and candidates are measured on the same character: 24 joint positions and velocities,
-centre of mass and its velocity; COCO-17 keypoints (for L_reproj only) from the body model's forward
-pass of the state's body pose.
+centre of mass, its velocity and the centroidal angular momentum; COCO-17 keypoints (for L_reproj
+only) from the body model's forward pass of the state's body pose.
 """
 
 from __future__ import annotations
@@ -115,9 +115,9 @@ class SimDynamics:
         s = np.atleast_2d(np.asarray(states, dtype=np.float64))
         qpos, qvel = self.sim.map.to_mujoco(s)
         kin = self.sim.kin(qpos, qvel)
-        return self._features(s, kin["joints"], kin["joint_vel"], kin["com"], kin["com_vel"])
+        return self._features(s, kin["joints"], kin["joint_vel"], kin["com"], kin["com_vel"], kin["ang_mom"])
 
-    def _features(self, s, joints, joint_vel, com, com_vel) -> Features:
+    def _features(self, s, joints, joint_vel, com, com_vel, ang_mom) -> Features:
         b = s.shape[0]
         kp = self._keypoints(s) if self.want_keypoints else None
         return Features(
@@ -127,6 +127,7 @@ class SimDynamics:
             joint_vel=joint_vel,
             com=com,
             com_vel=com_vel,
+            ang_mom=ang_mom,
             keypoints=kp,
         )
 
@@ -160,6 +161,7 @@ class SimDynamics:
             fb.joint_vel.reshape(b, 24, 3),
             fb.com.reshape(b, 3),
             fb.com_vel.reshape(b, 3),
+            fb.ang_mom.reshape(b, 3),
         )
         return Rollout(s, feats, fb.foot_contact.reshape(b, 2), ~fb.valid.reshape(b))
 

@@ -11,7 +11,8 @@ Terms (paper, Eqs. for L_tra, L_dyn, L_ban, L_reproj, L_sam):
     L_reproj = sum_k sigma_k ||Pi(j_t)_k - p_{t,k}||^2 / s_t^2                       (Eq. L_reproj)
     L_root   = ||log(R_0^T R~_0)||^2, the root orientation alone                    (not in the paper)
     L_slide  = sum_{f planted} sum_{i in f} ||(j_i - j^0_i)|_xy||^2                  (not in the paper)
-    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root, L_slide)                 (Eq. L_sam)
+    L_mom    = ||h_t - h~_t||^2, h = L / M the centroidal angular momentum per kg   (not in the paper)
+    L_sam    = w . (L_tra, L_dyn, L_ban, L_reproj, L_root, L_slide, L_mom)          (Eq. L_sam)
 
 ``q`` are the rotations of the root and the 17 movable joints (axis-angle); their difference is the
 geodesic angle of ``R(q)^T R(q~)`` (equal to ``||q - q~||`` for small rotations, and free of the
@@ -30,7 +31,10 @@ the reference keeps planted (:func:`mocon.control.grounding.planted_feet`) slid 
 scale at the person (pixels per metre at the reference root's depth ``z_t``): the keypoint error as a
 length at the person, so that its weight does not depend on how large the person is in the image (the
 paper's px^2 weighs a person 25 m from a street camera, 48 px/m, 48x less against the other terms than
-one 4.4 m from the demo's, 333 px/m).
+one 4.4 m from the demo's, 333 px/m). ``L_mom`` is ours as well (``ban_ang_mom``): the body's spin about
+its centre of mass (:class:`mocon.sim.rollout.Kinematics`), which no contact can change in flight, so
+a take-off is judged by the rotation it starts and not only by the pose it reaches: the tracked jump
+left the ground spinning forward, h_y = +0.12 m^2/s against the reference's -0.07..-0.18, and tumbled.
 """
 
 from __future__ import annotations
@@ -58,6 +62,7 @@ TERMS: tuple[str, ...] = (
     "root_rot",
     "tra_root",
     "foot_slide",
+    "ban_ang_mom",
 )
 
 
@@ -69,6 +74,7 @@ class Features:
     ang_vel: (C, 18, 3) their angular velocities (rad/s), in the same convention for sim and reference.
     joints: (C, 24, 3) world joint positions; joint_vel (C, 24, 3) their linear velocities.
     com: (C, 3) centre of mass; com_vel: (C, 3) its velocity.
+    ang_mom: (C, 3) centroidal angular momentum per unit mass (m^2/s).
     keypoints: (C, 17, 3) COCO-17 world keypoints, only needed for L_reproj.
     """
 
@@ -78,6 +84,7 @@ class Features:
     joint_vel: np.ndarray
     com: np.ndarray
     com_vel: np.ndarray
+    ang_mom: np.ndarray
     keypoints: np.ndarray | None = None
 
     def __getitem__(self, idx: object) -> Features:
@@ -127,6 +134,7 @@ def _check(sim: Features, ref: Features) -> None:
         ("joint_vel", (NUM_JOINTS, 3)),
         ("com", (3,)),
         ("com_vel", (3,)),
+        ("ang_mom", (3,)),
     ):
         s, r = getattr(sim, name), getattr(ref, name)
         if s.shape != (c, *shape):
@@ -161,6 +169,11 @@ def loss_ban(sim: Features, ref: Features) -> tuple[np.ndarray, np.ndarray]:
     d_sim = planar_ee_vectors(sim.joints, sim.com)
     d_ref = planar_ee_vectors(_ref(ref.joints), _ref(ref.com))
     return _sq(d_sim, d_ref), _sq(sim.com_vel, _ref(ref.com_vel))
+
+
+def loss_ang_mom(sim: Features, ref: Features) -> np.ndarray:
+    """L_mom = ||h - h~||^2 (C,) (m^2/s)^2, h the centroidal angular momentum per unit mass."""
+    return _sq(sim.ang_mom, _ref(ref.ang_mom))
 
 
 def loss_reproj(
@@ -237,6 +250,7 @@ def loss_terms(
     terms["tra_pose"], terms["tra_joints"], terms["tra_root"] = loss_tra(sim, ref)
     terms["dyn_pose"], terms["dyn_joints"] = loss_dyn(sim, ref)
     terms["ban_ee"], terms["ban_com_vel"] = loss_ban(sim, ref)
+    terms["ban_ang_mom"] = loss_ang_mom(sim, ref)
     terms["root_rot"] = rotation_distance_sq(sim.rot[:, 0], _ref(ref.rot)[:, 0])
     if start is not None and planted is not None:
         terms["foot_slide"] = loss_slide(sim.joints, start, planted)

@@ -786,7 +786,7 @@ def _merge(roll: Rollout, sub: Rollout, idx: np.ndarray) -> Rollout:
     invalid[idx] = sub.invalid
     f = roll.features
     parts = {}
-    for name in ("rot", "ang_vel", "joints", "joint_vel", "com", "com_vel", "keypoints"):
+    for name in ("rot", "ang_vel", "joints", "joint_vel", "com", "com_vel", "ang_mom", "keypoints"):
         a = getattr(f, name)
         if a is None:
             parts[name] = None

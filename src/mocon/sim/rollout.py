@@ -58,6 +58,7 @@ class FrameBatch:
     joint_vel: np.ndarray  # (K, N, 24, 3) their world linear velocities
     com: np.ndarray  # (K, N, 3) centre of mass, world
     com_vel: np.ndarray  # (K, N, 3) its velocity
+    ang_mom: np.ndarray  # (K, N, 3) centroidal angular momentum per unit mass (m^2/s), Kinematics
     end_effectors: np.ndarray  # (K, N, 5, 3) = joints[..., END_EFFECTORS, :]
     foot_contact: np.ndarray  # (K, N, 2) bool, left / right foot touched the terrain during the frame
     valid: np.ndarray  # (K, N) bool, False: the candidate blew up (see module docstring)
@@ -83,6 +84,10 @@ class Kinematics:
         self.rot = {b: quat_to_matrix(model.body_quat[b]) for b in bodies}
         self.ipos = {b: model.body_ipos[b].copy() for b in bodies}
         self.mass = np.array([model.body_mass[b] for b in bodies])
+        # each body's rotational inertia about its centre of mass, in the body frame: (B, 3, 3)
+        iq = [quat_to_matrix(model.body_iquat[b]) for b in bodies]
+        self.inertia = np.stack([r @ np.diag(model.body_inertia[b]) @ r.T
+                                 for r, b in zip(iq, bodies, strict=True)])  # fmt: skip
         self.jtype: dict[int, int] = {}
         self.qadr: dict[int, int] = {}
         self.vadr: dict[int, int] = {}
@@ -109,7 +114,12 @@ class Kinematics:
         self.site_pos = np.array([model.site_pos[s] for s in sites])
 
     def __call__(self, qpos: np.ndarray, qvel: np.ndarray) -> dict[str, np.ndarray]:
-        """qpos (M, nq), qvel (M, nv) -> joints, joint_vel (M, 24, 3), com, com_vel (M, 3)."""
+        """qpos (M, nq), qvel (M, nv) -> joints, joint_vel (M, 24, 3), com, com_vel, ang_mom (M, 3).
+
+        ``ang_mom`` is the centroidal angular momentum per unit mass (m^2/s), about the centre of mass c:
+        ``L / M = (sum_i m_i x_i x v_i + R_i I_i R_i^T w_i) / M - c x cdot`` over the bodies i (centre of
+        mass x_i, velocity v_i, inertia I_i in the body frame R_i, angular velocity w_i); MuJoCo's
+        ``subtree_angmom`` of the pelvis divided by the mass."""
         m = qpos.shape[0]
         xr: dict[int, np.ndarray] = {}
         xp: dict[int, np.ndarray] = {}
@@ -117,6 +127,8 @@ class Kinematics:
         v: dict[int, np.ndarray] = {}
         com = np.zeros((m, 3))
         com_vel = np.zeros((m, 3))
+        nb = len(self.bodies)
+        x_all, v_all = np.empty((m, nb, 3)), np.empty((m, nb, 3))
         for i, b in enumerate(self.bodies):
             jt = self.jtype.get(b)
             if b == self.root:
@@ -140,16 +152,22 @@ class Kinematics:
                 w[b] = w_b
                 v[b] = v[p] + np.cross(w[p], xp[b] - xp[p])
             off = xr[b] @ self.ipos[b]
-            com += self.mass[i] * (xp[b] + off)
-            com_vel += self.mass[i] * (v[b] + np.cross(w[b], off))
+            x_all[:, i], v_all[:, i] = xp[b] + off, v[b] + np.cross(w[b], off)
+            com += self.mass[i] * x_all[:, i]
+            com_vel += self.mass[i] * v_all[:, i]
         total = self.mass.sum()
+        com, com_vel = com / total, com_vel / total
+        rot = np.stack([xr[b] for b in self.bodies], axis=1)  # (M, B, 3, 3)
+        spin = np.einsum("bij,mbkj,mbk->mbi", self.inertia, rot, np.stack([w[b] for b in self.bodies], 1))
+        ang = np.einsum("b,mbi->mi", self.mass, np.cross(x_all, v_all)) + np.einsum("mbij,mbj->mi", rot, spin)
         joints = np.empty((m, NUM_JOINTS, 3))
         joint_vel = np.empty((m, NUM_JOINTS, 3))
         for k, (b, sp) in enumerate(zip(self.site_body, self.site_pos, strict=True)):
             off = xr[b] @ sp
             joints[:, k] = xp[b] + off
             joint_vel[:, k] = v[b] + np.cross(w[b], off)
-        return {"joints": joints, "joint_vel": joint_vel, "com": com / total, "com_vel": com_vel / total}
+        ang_mom = ang / total - np.cross(com, com_vel)  # about the centre of mass
+        return {"joints": joints, "joint_vel": joint_vel, "com": com, "com_vel": com_vel, "ang_mom": ang_mom}
 
 
 def frame_args(states: Any, targets: Any, nu: int) -> tuple[np.ndarray, np.ndarray]:
@@ -228,6 +246,7 @@ def frame_batch(
         joint_vel=kn(kin["joint_vel"]),
         com=kn(kin["com"]),
         com_vel=kn(kin["com_vel"]),
+        ang_mom=kn(kin["ang_mom"]),
         end_effectors=joints[:, :, list(END_EFFECTORS)],
         foot_contact=kn(contact),
         valid=kn(valid),
