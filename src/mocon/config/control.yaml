@@ -126,10 +126,24 @@ smooth_fitted_depth: 0.4
 # 49.35 / 40.24 / 6.87 / 23.28, 0.87 (46.6-51.6); prior 49.87 / 40.45 / 6.53 / 16.78, 0.76 (46.8-55.3;
 # `make demo`'s seeds 0 and 1 its two worst, 52.7 mm against the fit's 50.6); prior with a quarter of
 # the draws from the uniform box 49.40 / 40.29 / 6.50 / 16.05, 0.83 (47.8-50.8).
+# The root orientation term root_rot 3x stronger (60 against 20) for a fitted reference: far from the
+# camera the tracked character leaned back 4-5 deg and rolled 5 deg against a reference that did not
+# (MPJPE well above its PA-MPJPE). The capture's default sampler (the prior), MPJPE / PA-MPJPE / e_S /
+# e_fz mm against the truth, skating (root_rot 20 -> 60):
+#   the walk 15 m away (experiments/far_camera_capture.py OUT --seeds 0 .. 7; fit 51.88 / 41.52 / 19.48 /
+#     45.73): 59.12 / 40.96 / 7.58 / 26.81, 0.85 -> 51.59 / 40.47 / 7.67 / 24.70, 0.89 (every seed
+#     better; seeds 0-3 at 40: 52.84, at 150: 55.89 / 44.74 against 56.68 at 20 and 50.10 at 60)
+#   the walk 21 m away (--distance 21 --height 6 --pitch 19, seeds 0-3; fit 58.37 / 44.65 / 23.01 / 35.70):
+#     69.00 / 45.03 / 8.84 / 21.62, 0.87 -> 64.41 / 45.06 / 8.68 / 21.29, 0.91
+#   make demo (`mocon demo --trials 1 --seed S`, S = 0-3; fit 50.64 / 41.44 / 8.48 / 25.49): 49.33 /
+#     40.22 / 6.40 / 16.12, 0.85 -> 48.65 / 40.78 / 6.54 / 18.30, 0.98
+# On the clean clips (all weights, uniform, N=1000, K=20, 6 trials): walk 6/6 22.1 / 64.4 / 7.39 (10
+# trials at 20: 22.8 / 75.1 / 7.49), run 3/6 51.8 against 5/6 50.5 at 20: only for fitted references.
 fitted:
   default_sampler: prior
   weights:
     dyn_joints: 0.1
+    root_rot: 60.0
   samplers:
     uniform:
       scale: 0.5
