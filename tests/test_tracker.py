@@ -459,3 +459,28 @@ def test_a_fitted_reference_is_tracked_with_the_fitted_weights_and_box():
             TrackSettings.from_config(fitted=True)
     finally:
         config.use_overlay(None)
+
+
+def test_a_person_far_in_the_image_is_tracked_with_the_far_weights(dyn):
+    """A fitted reference seen from 15 m (~100 px/m) gets control.yaml's fitted.far weights (the root
+    orientation held harder); seen from 4.4 m (~330 px/m), or as a clean clip, the plain ones."""
+    from mocon.kinematic import synthetic
+    from mocon.kinematic.camera import fov_focal
+
+    walk = load_deepmimic("walk", fps=30, body=dyn.body)
+    joints = synthetic.pose(walk, dyn.body).joints.numpy()
+    fitted = TrackSettings.from_config(fitted=True)
+    far_rot = config.load("control")["fitted"]["far"]["weights"]["root_rot"]
+    assert fitted.far_weights == {"root_rot": far_rot} and far_rot != fitted.weights["root_rot"]
+    used, cams, focal = {}, {}, fov_focal(1280, 720)
+    for distance in (15.0, 4.4):
+        cam = cams[distance] = synthetic.pitched_camera(joints, distance, -60.0, 4.0, 12.0, focal)
+        tr = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(fitted=True), camera=cam)
+        tr.setup(walk, None)
+        scale = float(np.median(tr.px_per_m))
+        assert (scale < fitted.far_max_scale) == (distance > 10)
+        used[distance] = tr.weights["root_rot"]
+    assert used == {15.0: far_rot, 4.4: fitted.weights["root_rot"]}
+    clean = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(), camera=cams[15.0])
+    clean.setup(walk, None)
+    assert clean.weights == TrackSettings.from_config().weights

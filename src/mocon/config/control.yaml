@@ -126,8 +126,9 @@ smooth_fitted_depth: 0.4
 # 49.35 / 40.24 / 6.87 / 23.28, 0.87 (46.6-51.6); prior 49.87 / 40.45 / 6.53 / 16.78, 0.76 (46.8-55.3;
 # `make demo`'s seeds 0 and 1 its two worst, 52.7 mm against the fit's 50.6); prior with a quarter of
 # the draws from the uniform box 49.40 / 40.29 / 6.50 / 16.05, 0.83 (47.8-50.8).
-# The root orientation term root_rot 3x stronger (60 against 20) for a fitted reference: far from the
-# camera the tracked character leaned back 4-5 deg and rolled 5 deg against a reference that did not
+# The root orientation term root_rot 3x stronger (60 against 20) for a fitted reference of a person far
+# from the camera (fitted.far): there the tracked character leaned back 4-5 deg and rolled 5 deg
+# against a reference that did not
 # (MPJPE well above its PA-MPJPE). The capture's default sampler (the prior), MPJPE / PA-MPJPE / e_S /
 # e_fz mm against the truth, skating (root_rot 20 -> 60):
 #   the walk 15 m away (experiments/far_camera_capture.py OUT --seeds 0 .. 7; fit 51.88 / 41.52 / 19.48 /
@@ -136,14 +137,19 @@ smooth_fitted_depth: 0.4
 #   the walk 21 m away (--distance 21 --height 6 --pitch 19, seeds 0-3; fit 58.37 / 44.65 / 23.01 / 35.70):
 #     69.00 / 45.03 / 8.84 / 21.62, 0.87 -> 64.41 / 45.06 / 8.68 / 21.29, 0.91
 #   make demo (`mocon demo --trials 1 --seed S`, S = 0-3; fit 50.64 / 41.44 / 8.48 / 25.49): 49.33 /
-#     40.22 / 6.40 / 16.12, 0.85 -> 48.65 / 40.78 / 6.54 / 18.30, 0.98
+#     40.22 / 6.40 / 16.12, 0.85 -> 48.65 / 40.78 / 6.54 / 18.30, 0.98; `make demo` (2 trials) 48.5 /
+#     38.8 / 5.9 / 13.9, 0.77 -> 48.2 / 41.2 / 6.7 / 18.9, 0.97: near the camera (333 px/m) it costs
+#     all but MPJPE, so it is for a person smaller than far.max_scale only
 # On the clean clips (all weights, uniform, N=1000, K=20, 6 trials): walk 6/6 22.1 / 64.4 / 7.39 (10
 # trials at 20: 22.8 / 75.1 / 7.49), run 3/6 51.8 against 5/6 50.5 at 20: only for fitted references.
 fitted:
   default_sampler: prior
   weights:
     dyn_joints: 0.1
-    root_rot: 60.0
+  far:                   # a person smaller in the image than max_scale (median px/m at the reference root)
+    max_scale: 200.0     # between the walk 15 m away (96 px/m) and make demo (333 px/m)
+    weights:
+      root_rot: 60.0
   samplers:
     uniform:
       scale: 0.5

@@ -116,6 +116,10 @@ class TrackSettings:
     num_saved: int = 20  # K
     max_resampling: int = 100
     weights: dict[str, float] = field(default_factory=dict)
+    # with a camera, a person smaller in the image than far_max_scale (median px/m at the reference
+    # root) is tracked with these weights in place of those of `weights` (a fitted reference's only)
+    far_weights: dict[str, float] = field(default_factory=dict)
+    far_max_scale: float = 0.0
     root_height_ratio: float = 0.6
     head_height_ratio: float = 0.6
     max_joint_error: float = 0.35
@@ -150,14 +154,20 @@ class TrackSettings:
         to 2D keypoints (``mocon capture``, the evaluation's fitted references), so it is low-passed by
         ``smooth_fitted_reference`` instead of ``smooth_reference`` (a fit jitters), and its root along the
         camera's ground axis by ``smooth_fitted_depth`` (the monocular depth jitters most), and its
-        L_sam weights are those of ``weights`` with ``fitted.weights`` in their place."""
+        L_sam weights are those of ``weights`` with ``fitted.weights`` in their place (and
+        ``fitted.far.weights`` for a person smaller in the image than ``fitted.far.max_scale``)."""
         c = config.load("control")
         weights = fitted_config(c, "weights") if fitted else c["weights"]
+        far = c["fitted"]["far"] if fitted else {"weights": {}, "max_scale": 0.0}
+        where = "control config: fitted.far.weights"
+        far_weights = weights_from(config.merged(weights, far["weights"], where))
         s = cls(
             num_samples=int(c["num_samples"]),
             num_saved=int(c["num_saved"]),
             max_resampling=int(c["max_resampling"]),
             weights=weights_from(weights),
+            far_weights={k: far_weights[k] for k in far["weights"]},
+            far_max_scale=float(far["max_scale"]),
             root_height_ratio=float(c["fall"]["root_height_ratio"]),
             head_height_ratio=float(c["fall"]["head_height_ratio"]),
             max_joint_error=float(c["fall"]["max_joint_error"]),
@@ -379,6 +389,8 @@ class Tracker:
                          else np.ones(self.num_frames))  # fmt: skip
         window = max(1, int(round(s.initial_com_window * s.sampling_hz)))
         self.initial_state = initial_state(self.ref_states[0], self.ref_feat.com_vel, window)
+        far = self.camera is not None and float(np.median(self.px_per_m)) < s.far_max_scale
+        self.weights = {**s.weights, **s.far_weights} if far else dict(s.weights)
 
     def _ground(self, source: str) -> None:
         """Character states of ``self.ref``, set on the ground (``ground_shift``: the (T,) metres added
@@ -408,7 +420,7 @@ class Tracker:
         terms = loss_terms(
             roll.features, ref, kp2, conf, self.camera, start, self.planted[t], float(self.px_per_m[t])
         )
-        loss = loss_sam(terms, s.weights)
+        loss = loss_sam(terms, self.weights)
         f = roll.features
         root_ok = f.joints[:, 0, 2] >= s.root_height_ratio * ref.joints[0, 2]
         head_ok = f.joints[:, HEAD, 2] >= s.head_height_ratio * ref.joints[HEAD, 2]
