@@ -128,9 +128,8 @@ smooth_fitted_depth: 0.4
 # the draws from the uniform box 49.40 / 40.29 / 6.50 / 16.05, 0.83 (47.8-50.8).
 # The root orientation term root_rot 3x stronger (60 against 20) for a fitted reference of a person far
 # from the camera (fitted.far): there the tracked character leaned back 4-5 deg and rolled 5 deg
-# against a reference that did not
-# (MPJPE well above its PA-MPJPE). The capture's default sampler (the prior), MPJPE / PA-MPJPE / e_S /
-# e_fz mm against the truth, skating (root_rot 20 -> 60):
+# against a reference that did not (MPJPE well above its PA-MPJPE). The capture's default sampler (the
+# prior), MPJPE / PA-MPJPE / e_S / e_fz mm against the truth, skating (root_rot 20 -> 60):
 #   the walk 15 m away (experiments/far_camera_capture.py OUT --seeds 0 .. 7; fit 51.88 / 41.52 / 19.48 /
 #     45.73): 59.12 / 40.96 / 7.58 / 26.81, 0.85 -> 51.59 / 40.47 / 7.67 / 24.70, 0.89 (every seed
 #     better; seeds 0-3 at 40: 52.84, at 150: 55.89 / 44.74 against 56.68 at 20 and 50.10 at 60)
@@ -140,6 +139,9 @@ smooth_fitted_depth: 0.4
 #     40.22 / 6.40 / 16.12, 0.85 -> 48.65 / 40.78 / 6.54 / 18.30, 0.98; `make demo` (2 trials) 48.5 /
 #     38.8 / 5.9 / 13.9, 0.77 -> 48.2 / 41.2 / 6.7 / 18.9, 0.97: near the camera (333 px/m) it costs
 #     all but MPJPE, so it is for a person smaller than far.max_scale only
+#   the walk 9 m from a camera 3 m up (--distance 9 --height 3, 159 px/m, seeds 0-3; fit 50.46 / 40.29 /
+#     12.64 / 41.67): 54.08 / 40.42 / 6.74 / 23.13, 0.82 -> 51.94 / 40.80 / 7.77 / 25.44, 0.91: MPJPE for
+#     e_S, e_fz and skating, a trade, so the step lies between it and the 15 m view
 # On the clean clips (all weights, uniform, N=1000, K=20, 6 trials): walk 6/6 22.1 / 64.4 / 7.39 (10
 # trials at 20: 22.8 / 75.1 / 7.49), run 3/6 51.8 against 5/6 50.5 at 20: only for fitted references.
 fitted:
@@ -147,7 +149,7 @@ fitted:
   weights:
     dyn_joints: 0.1
   far:                   # a person smaller in the image than max_scale (median px/m at the reference root)
-    max_scale: 200.0     # between the walk 15 m away (96 px/m) and make demo (333 px/m)
+    max_scale: 120.0     # between the walk 15 m away (96 px/m: a gain) and 9 m away (159 px/m: a trade)
     weights:
       root_rot: 60.0
   samplers:
