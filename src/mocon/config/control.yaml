@@ -133,8 +133,8 @@ smooth_fitted_depth: 0.4
 #   the walk 15 m away (experiments/far_camera_capture.py OUT --seeds 0 .. 7; fit 51.88 / 41.52 / 19.48 /
 #     45.73): 59.12 / 40.96 / 7.58 / 26.81, 0.85 -> 51.59 / 40.47 / 7.67 / 24.70, 0.89 (every seed
 #     better; seeds 0-3 at 40: 52.84, at 150: 55.89 / 44.74 against 56.68 at 20 and 50.10 at 60)
-#   the walk 21 m away (--distance 21 --height 6 --pitch 19, seeds 0-3; fit 58.37 / 44.65 / 23.01 / 35.70):
-#     69.00 / 45.03 / 8.84 / 21.62, 0.87 -> 64.41 / 45.06 / 8.68 / 21.29, 0.91
+#   the walk 21 m away (--distance 21 --height 6 --pitch 19, seeds 0-7; fit 58.37 / 44.65 / 23.01 / 35.70):
+#     68.62 / 44.70 / 8.70 / 21.19, 0.86 -> 62.84 / 44.57 / 8.36 / 20.15, 0.88
 #   make demo (`mocon demo --trials 1 --seed S`, S = 0-3; fit 50.64 / 41.44 / 8.48 / 25.49): 49.33 /
 #     40.22 / 6.40 / 16.12, 0.85 -> 48.65 / 40.78 / 6.54 / 18.30, 0.98; `make demo` (2 trials) 48.5 /
 #     38.8 / 5.9 / 13.9, 0.77 -> 48.2 / 41.2 / 6.7 / 18.9, 0.97: near the camera (333 px/m) it costs
