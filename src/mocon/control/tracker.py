@@ -30,7 +30,7 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -798,7 +798,7 @@ def _merge(roll: Rollout, sub: Rollout, idx: np.ndarray) -> Rollout:
     invalid[idx] = sub.invalid
     f = roll.features
     parts = {}
-    for name in ("rot", "ang_vel", "joints", "joint_vel", "com", "com_vel", "ang_mom", "keypoints"):
+    for name in (fl.name for fl in fields(Features)):
         a = getattr(f, name)
         if a is None:
             parts[name] = None
