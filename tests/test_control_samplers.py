@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from mocon.control.samplers import (
+    CentredSampler,
     CMAESSampler,
     GaussianSampler,
     ReferenceFrame,
@@ -92,6 +93,25 @@ def test_correlated_corrections_move_less_per_frame_with_the_same_spread():
     with pytest.raises(MoconError, match="follow"):
         GaussianSampler(scale=1.0, follow=True, correlation=0.5)
     assert make_sampler("uniform", {"correlation": 0.7})._carry == 0.7
+
+
+def test_centred_sampler_draws_the_narrow_box_about_each_frames_centre():
+    """Refinement draws lie in c_t +- scale w (clipped to the bounds), centred on c_t of the frame asked
+    for (the last row past the end), also when redrawn; a centre of the wrong shape is refused."""
+    rng = np.random.default_rng(0)
+    w, (lo, hi) = sampling_widths(), correction_bounds()
+    centres = rng.uniform(-0.1, 0.1, (5, 51)) * (w > 0)
+    s = CentredSampler(centres, 0.3)
+    for index, row in ((2, 2), (9, 4)):
+        x = s.propose(np.zeros((3, 114)), _ref(index), 4000, rng)
+        c = np.clip(centres[row], lo, hi)
+        assert x.shape == (3, 4000, 51)
+        assert (np.abs(x - centres[row]) <= 0.3 * w + 1e-12).all() and (x >= lo).all() and (x <= hi).all()
+        np.testing.assert_allclose(x.reshape(-1, 51).mean(0), c, atol=0.01)
+        r = s.redraw(np.array([0, 2]), rng)
+        assert r.shape == (2, 51) and (np.abs(r - centres[row]) <= 0.3 * w + 1e-12).all()
+    with pytest.raises(MoconError, match="centres"):
+        CentredSampler(np.zeros((5, 50)), 0.3)
 
 
 def test_uniform_scale_shrinks_the_box():

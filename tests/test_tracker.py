@@ -484,3 +484,28 @@ def test_a_person_far_in_the_image_is_tracked_with_the_far_weights(dyn):
     clean = Tracker(dyn, make_sampler("none"), TrackSettings.from_config(), camera=cams[15.0])
     clean.setup(walk, None)
     assert clean.weights == TrackSettings.from_config().weights
+
+
+def test_refinement_keeps_the_better_path_and_smooths_the_corrections(dyn):
+    """A refinement pass (about the best path's low-passed corrections, in a box of refine_scale x the
+    widths) replaces the first search's path only at a lower mean L_sam: on the walk it does, and its
+    corrections jump less from frame to frame; an over-smoothed, too narrow pass is not taken."""
+    ref = load_deepmimic("walk", fps=30, body=load_body_model("free")).slice(0, 24)
+
+    def trial(**refine):
+        st = TrackSettings.from_config(num_samples=200, num_saved=10, **refine)
+        tr = Tracker(dyn, make_sampler("uniform"), st)
+        tr.setup(ref, None)
+        return tr, tr.run_trial(0)
+
+    _, first = trial(refine_passes=0)
+    tr, refined = trial(refine_passes=1, refine_scale=0.3, refine_sigma=1.5)
+    assert first.success and first.passes == 1 and tr.sampler.name == "uniform"
+    assert refined.success and refined.passes == 2 and refined.mean_loss < first.mean_loss
+
+    def jump(r):
+        return np.abs(np.diff(r.corrections[1:], axis=0)).mean()
+
+    assert jump(refined) < 0.5 * jump(first)
+    _, kept = trial(refine_passes=1, refine_scale=0.01, refine_sigma=20.0)
+    assert kept.passes == 1 and np.array_equal(kept.states, first.states)

@@ -196,6 +196,33 @@ lookahead:
   frames: 6
   per_saved: 3          # the frame's per_saved * K lowest candidates are rolled on
   weight: 1.0
+# Refinement (ours; mocon.control.tracker.Tracker._refined): a trial that tracked the whole reference is
+# searched again `passes` times, each around the best path's corrections low-passed over time (Gaussian,
+# `sigma` frames), in a box of `scale` x the sampling widths; a pass's path replaces the best only at a
+# lower mean L_sam (the search's own objective). The first search kicks each PD target by a fresh draw
+# of the whole box 30 times a second (the tracked walk's stance feet jitter at 0.4-0.5 m/s, turning
+# 1-1.5 rad/s about the vertical against the clip's 0.2). Uniform, N=1000, K=20, per seed (MPJPE /
+# W-MPJPE / e_S / e_fz mm against the clip, skating; a scratch two-pass script):
+#   walk seeds 0 / 1 / 2, first search        20.3 / 67.9 / 8.10 / 9.9, 0.88; 20.4 / 78.8 / 6.86 / 9.9,
+#                                             0.94; 22.3 / 52.9 / 6.62 / 12.8, 0.89
+#   scale 0.3, sigma 1.5 (these)              15.3 / 86.6 / 5.31 / 7.6, 0.79; 16.2 / 91.5 / 5.23 / 7.2,
+#                                             0.79; 16.7 / 91.6 / 5.21 / 10.4, 0.52
+#   a second pass of these                    seeds 1 / 2: 15.5 / 73.9 / 5.86, 0.90; 13.7 / 89.3 / 4.46, 0.71
+#   scale 0.15, sigma 1.5                     seeds 1 / 2: 21.8 / 111.2 / 5.61, 0.64; 31.8 / 91.7 / 6.62, 0.61
+#   scale 0.3, sigma 0 (not low-passed)       23.9 / 76.5 / 8.17; 21.0 / 65.3 / 6.59; 32.3 / 98.3 / 7.56
+#   run seeds 0 / 1: the first search 55.7 / 44.5 mm; these fail (frame 19 of 25, L_sam higher: not taken,
+#   the run keeps its first path); sigma 0: 44.2 / 48.6.
+# bench/fidelity.py --clips walk run --samplers uniform --trials 2, passes 0 -> 1: walk 2/2 20.3 / 73.3 /
+# 7.48 / 9.9, 0.91 -> 2/2 17.3 / 82.5 / 5.82 / 9.2, 0.81; run 2/2 50.1 / 205.5 / 14.84 / 34.2, 1.00 the
+# same (no pass taken). make demo (`mocon demo --trials 1 --seed S`, the prior, S = 0-3; MPJPE / PA-MPJPE
+# / e_S / e_fz against the truth, skating): 49.34 / 40.22 / 6.40 / 16.12, 0.85 -> 49.57 / 39.80 / 6.02 /
+# 15.54, 0.75 (seeds 0 and 2 refined: 48.46 -> 48.15, 50.78 -> 52.04 mm; 1 and 3 kept their first path).
+# A pass costs about one more search (the walk 13 -> 27 s). The world error of the refined walk is
+# larger (73 -> 83 mm W-MPJPE): the narrow box corrects a drift less.
+refine:
+  passes: 1
+  scale: 0.3
+  sigma: 1.5            # frames
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

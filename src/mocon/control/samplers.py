@@ -185,6 +185,30 @@ class UniformSampler(_WidthSampler):
         return rng.uniform(-1.0, 1.0, shape)
 
 
+class CentredSampler(UniformSampler):
+    """A refinement search's sampler (ours, :meth:`mocon.control.tracker.Tracker._refined`):
+    ``dq_t ~ c_t + U(-scale w, scale w)`` about a given correction ``c_t`` per reference frame
+    (``centres`` (T, 51); frames past its end take the last row), clipped to the bounds."""
+
+    name = "refine"
+
+    def __init__(self, centres: np.ndarray, scale: float, **kwargs: Any) -> None:
+        super().__init__(scale, **kwargs)
+        self.centres = np.asarray(centres, dtype=np.float64)
+        if self.centres.ndim != 2 or self.centres.shape[1] != NUM_ACTUATED_DOF or not len(self.centres):
+            raise MoconError(
+                f"refine sampler: centres must be (T, {NUM_ACTUATED_DOF}), got {self.centres.shape}"
+            )
+
+    def propose(self, states, reference, n, rng):
+        self._last_reference = reference
+        k = states.shape[0]
+        centre = self.centres[min(reference.index, len(self.centres) - 1)]
+        self._mean = np.broadcast_to(centre, (k, 1, NUM_ACTUATED_DOF))
+        x = self._mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self._innovation
+        return np.clip(x, self.lower, self.upper)
+
+
 class GaussianSampler(_WidthSampler):
     """A fixed Gaussian ``dq ~ N(mu, diag(sigma^2))``, ``sigma = scale * w``, clipped to the bounds."""
 

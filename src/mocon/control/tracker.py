@@ -53,12 +53,12 @@ from mocon.control.losses import (
     loss_terms,
     weights_from,
 )
-from mocon.control.samplers import ReferenceFrame, Sampler, fitted_config
+from mocon.control.samplers import CentredSampler, ReferenceFrame, Sampler, fitted_config
 from mocon.errors import MoconError
 from mocon.fileio import atomic_path
 from mocon.formats.keypoints import KeypointTrack, read_keypoints
 from mocon.kinematic.camera import Camera
-from mocon.motion import Motion
+from mocon.motion import Motion, low_pass
 from mocon.sim.state import Q_DIM
 
 HEAD = 15  # SMPL head joint
@@ -147,6 +147,9 @@ class TrackSettings:
     lookahead_frames: int = 0  # frames the best candidates are rolled on before selection (0: greedy)
     lookahead_per_saved: int = 3  # the frame's best lookahead_per_saved * K candidates are rolled on
     lookahead_weight: float = 1.0  # weight of their summed L_sam over the lookahead frames
+    refine_passes: int = 0  # searches around the best path's low-passed corrections (Tracker._refined)
+    refine_scale: float = 0.3  # their box: this times the sampling widths
+    refine_sigma: float = 1.5  # frames: the Gaussian low-pass of the corrections they centre on
 
     @classmethod
     def from_config(cls, fitted: bool = False, **overrides: Any) -> TrackSettings:
@@ -195,6 +198,9 @@ class TrackSettings:
             lookahead_frames=int(c["lookahead"]["frames"]),
             lookahead_per_saved=int(c["lookahead"]["per_saved"]),
             lookahead_weight=float(c["lookahead"]["weight"]),
+            refine_passes=int(c["refine"]["passes"]),
+            refine_scale=float(c["refine"]["scale"]),
+            refine_sigma=float(c["refine"]["sigma"]),
         )
         for k, v in overrides.items():
             if v is None:
@@ -220,6 +226,13 @@ class TrackSettings:
             raise MoconError(f"lookahead.per_saved must be >= 1, got {self.lookahead_per_saved}")
         if not (np.isfinite(self.lookahead_weight) and self.lookahead_weight >= 0):
             raise MoconError(f"lookahead.weight must be a number >= 0, got {self.lookahead_weight}")
+        if self.refine_passes < 0:
+            raise MoconError(f"refine.passes must be >= 0, got {self.refine_passes}")
+        for name, value in (("refine.scale", self.refine_scale), ("refine.sigma", self.refine_sigma)):
+            if not (np.isfinite(value) and value >= 0):
+                raise MoconError(f"{name} must be a number >= 0, got {value}")
+        if self.refine_passes and not self.refine_scale > 0:
+            raise MoconError(f"refine.scale must be > 0 when refine.passes > 0, got {self.refine_scale}")
         if self.restart_back < 1 or self.max_restarts < 0 or self.max_resets < 0:
             raise MoconError("restart_back must be >= 1, max_restarts and max_resets >= 0")
         self.ground_reference = _ground_mode(self.ground_reference)
@@ -312,6 +325,7 @@ class TrialResult:
     # (F, 51) the correction dq of each traced frame (frame 0: zeros), so the path can be replayed:
     # PD target base_t + dq_t (ramped from base_t-1 + dq_t-1); None for trials saved without them
     corrections: np.ndarray | None = None
+    passes: int = 1  # the search whose path this is: 1 the first, 1 + p refinement pass p (Tracker._refined)
 
     @property
     def mean_loss(self) -> float:
@@ -582,13 +596,58 @@ class Tracker:
         the frame that failed (:meth:`reset_beam`; each stretch between resets has ``max_restarts``):
         the output then covers the whole reference, with the reset frames in its diagnostics, and the
         trial does not count as a success."""
-        s = self.settings
         st = resume or TrialState(
             seed=seed,
             beams=[self.initial_beam()],
             restarts=0,
             rng=np.random.default_rng(seed).bit_generator.state,
         )
+        result = self._search(st, progress, checkpoint)
+        return self._refined(result, progress) if result.success else result
+
+    def _refined(self, result: TrialResult, progress: Callable[[int, int], None] | None) -> TrialResult:
+        """``result`` improved by ``refine_passes`` more searches (ours), each sampling around the
+        corrections of the best path so far, low-passed over time:
+
+            dq_t ~ c_t + U(-a w, a w),    c = G_sigma * dq^best,    a = ``refine_scale``,
+
+        ``w`` the sampling widths, ``G_sigma`` a Gaussian of ``refine_sigma`` frames. A pass's path replaces
+        the best only when it tracks the whole reference at a lower mean L_sam (the search's own objective,
+        no ground truth), so a pass can only keep or lower it. The first search kicks every PD target by a
+        fresh draw of the whole box 30 times a second; the low-passed centre keeps what the path needed
+        over several frames without that jitter, and the narrow box finds the frame's correction near it."""
+        s, sampler = self.settings, self.sampler
+        try:
+            for p in range(s.refine_passes):
+                centres = result.corrections
+                if s.refine_sigma > 0:
+                    centres = low_pass(centres, s.refine_sigma)
+                self.sampler = CentredSampler(centres, s.refine_scale)
+                st = TrialState(
+                    seed=result.seed,
+                    beams=[self.initial_beam()],
+                    restarts=0,
+                    rng=np.random.default_rng([result.seed, p + 1]).bit_generator.state,
+                )
+                if progress:
+                    progress(1, self.num_frames)
+                candidate = self._search(st, progress, None)
+                if candidate.success and candidate.mean_loss < result.mean_loss:
+                    candidate.restarts += result.restarts
+                    candidate.passes = p + 2
+                    result = candidate
+        finally:
+            self.sampler = sampler
+        return result
+
+    def _search(
+        self,
+        st: TrialState,
+        progress: Callable[[int, int], None] | None,
+        checkpoint: Callable[[TrialState], None] | None,
+    ) -> TrialResult:
+        """Search on from ``st`` to the last frame or out of restarts (and resets); the traced result."""
+        s = self.settings
         rng = np.random.default_rng()
         rng.bit_generator.state = st.rng
         self.sampler.reset()

@@ -30,6 +30,7 @@ def save_trial(result: TrialResult, path: Path) -> None:
         frames_done=np.array(result.frames_done),
         restarts=np.array(result.restarts),
         seed=np.array(result.seed),
+        passes=np.array(result.passes),
     )
     if result.corrections is not None:
         arrays["corrections"] = result.corrections
@@ -43,7 +44,7 @@ def load_trial(path: Path) -> TrialResult:
     diag = {k.removeprefix("diag_"): v for k, v in d.items() if k.startswith("diag_")}
     return TrialResult(
         bool(d["success"]), int(d["frames_done"]), int(d["restarts"]), d["states"], diag, int(d["seed"]),
-        d.get("corrections"),
+        d.get("corrections"), int(d["passes"]) if "passes" in d else 1,
     )
 
 
