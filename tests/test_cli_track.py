@@ -38,6 +38,7 @@ def test_track_writes_motion_diagnostics_and_summary(reference, tmp_path, capsys
     assert m.num_frames == 11 and m.contacts is not None
     summary = json.loads((out / "summary.json").read_text())
     assert summary["success_rate"] == 1.0 and summary["num_samples"] == 6
+    assert summary["passes"][0] in (1, 2)  # the first search's path, or the refinement's
     header = (out / "diagnostics.csv").read_text().splitlines()[0].split(",")
     assert {"frame", "loss", "best_loss", "L_tra_pose", "L_reproj", "contact_left"} <= set(header)
     with np.load(out / "diagnostics.npz") as d:

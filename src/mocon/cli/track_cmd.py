@@ -121,6 +121,7 @@ def track(
             "success": [r.success for r in results],
             "frames_done": [r.frames_done for r in results],
             "restarts": [r.restarts for r in results],
+            "passes": [r.passes for r in results],  # 2+: a refinement pass's path was kept
             "success_rate": result.success_rate,
             "best_trial_seed": result.best.seed,
             "mean_loss": result.best.mean_loss,

@@ -218,11 +218,18 @@ lookahead:
 # / e_S / e_fz against the truth, skating): 49.34 / 40.22 / 6.40 / 16.12, 0.85 -> 49.57 / 39.80 / 6.02 /
 # 15.54, 0.75 (seeds 0 and 2 refined: 48.46 -> 48.15, 50.78 -> 52.04 mm; 1 and 3 kept their first path).
 # A pass costs about one more search (the walk 13 -> 27 s). The world error of the refined walk is
-# larger (73 -> 83 mm W-MPJPE): the narrow box corrects a drift less.
+# larger (73 -> 83 mm W-MPJPE): the narrow box corrects a drift less. The punch (2 trials): 2/2 30.2 /
+# 164.4 / 9.71 / 18.3, 0.95 -> 2/2 26.9 / 114.1 / 7.31 / 18.7, 0.76.
+# Two passes: walk 14.5 / 62.1 / 4.68 / 8.9, 0.70; punch 26.2 / 123.4 / 7.01 / 19.5, 0.77; make demo
+# seeds 0-3 48.48 / 40.10 / 5.70 / 16.92, 0.80 (better MPJPE and e_S than one pass, worse PA-MPJPE,
+# e_fz and skating), and `make demo`'s pick of least mean loss is then its seed 0 at 50.58 / 41.49 mm,
+# no better than its fit (one pass: 48.15 / 39.34): one pass. Without the restart cap the run's
+# passes failed after 10 restarts each, 2.6x its time per frame for the same path.
 refine:
   passes: 1
   scale: 0.3
   sigma: 1.5            # frames
+  max_restarts: 2       # a pass that needs more is dropped (a run's passes failed after 10, 2.6x the time)
 # A restart that fails again without passing the furthest frame reached goes back restart_back more
 # frames each time (a fall shows frames after the balance was lost).
 escalate_restarts: true

@@ -150,6 +150,7 @@ class TrackSettings:
     refine_passes: int = 0  # searches around the best path's low-passed corrections (Tracker._refined)
     refine_scale: float = 0.3  # their box: this times the sampling widths
     refine_sigma: float = 1.5  # frames: the Gaussian low-pass of the corrections they centre on
+    refine_max_restarts: int = 2  # a pass out of these restarts is dropped (max_restarts for the first)
 
     @classmethod
     def from_config(cls, fitted: bool = False, **overrides: Any) -> TrackSettings:
@@ -201,6 +202,7 @@ class TrackSettings:
             refine_passes=int(c["refine"]["passes"]),
             refine_scale=float(c["refine"]["scale"]),
             refine_sigma=float(c["refine"]["sigma"]),
+            refine_max_restarts=int(c["refine"]["max_restarts"]),
         )
         for k, v in overrides.items():
             if v is None:
@@ -226,8 +228,11 @@ class TrackSettings:
             raise MoconError(f"lookahead.per_saved must be >= 1, got {self.lookahead_per_saved}")
         if not (np.isfinite(self.lookahead_weight) and self.lookahead_weight >= 0):
             raise MoconError(f"lookahead.weight must be a number >= 0, got {self.lookahead_weight}")
-        if self.refine_passes < 0:
-            raise MoconError(f"refine.passes must be >= 0, got {self.refine_passes}")
+        if self.refine_passes < 0 or self.refine_max_restarts < 0:
+            raise MoconError(
+                f"refine.passes and refine.max_restarts must be >= 0, got {self.refine_passes}, "
+                f"{self.refine_max_restarts}"
+            )
         for name, value in (("refine.scale", self.refine_scale), ("refine.sigma", self.refine_sigma)):
             if not (np.isfinite(value) and value >= 0):
                 raise MoconError(f"{name} must be a number >= 0, got {value}")
@@ -602,7 +607,7 @@ class Tracker:
             restarts=0,
             rng=np.random.default_rng(seed).bit_generator.state,
         )
-        result = self._search(st, progress, checkpoint)
+        result = self._search(st, progress, checkpoint, self.settings.max_restarts)
         return self._refined(result, progress) if result.success else result
 
     def _refined(self, result: TrialResult, progress: Callable[[int, int], None] | None) -> TrialResult:
@@ -631,7 +636,7 @@ class Tracker:
                 )
                 if progress:
                     progress(1, self.num_frames)
-                candidate = self._search(st, progress, None)
+                candidate = self._search(st, progress, None, s.refine_max_restarts)
                 if candidate.success and candidate.mean_loss < result.mean_loss:
                     candidate.restarts += result.restarts
                     candidate.passes = p + 2
@@ -645,8 +650,10 @@ class Tracker:
         st: TrialState,
         progress: Callable[[int, int], None] | None,
         checkpoint: Callable[[TrialState], None] | None,
+        max_restarts: int,
     ) -> TrialResult:
-        """Search on from ``st`` to the last frame or out of restarts (and resets); the traced result."""
+        """Search on from ``st`` to the last frame or out of ``max_restarts`` restarts per stretch between
+        resets (and out of resets); the traced result."""
         s = self.settings
         rng = np.random.default_rng()
         rng.bit_generator.state = st.rng
@@ -656,7 +663,7 @@ class Tracker:
         furthest, streak = t, 0  # frame reached, restarts since it was last passed
         while t < self.num_frames:
             nxt = self.step(st.beams[-1], t, rng, first=(t == st.first_searched))
-            if nxt is None and st.restarts >= s.max_restarts * (len(st.resets) + 1):  # out of restarts
+            if nxt is None and st.restarts >= max_restarts * (len(st.resets) + 1):  # out of restarts
                 if len(st.resets) >= s.max_resets:
                     failed = True
                     break
