@@ -48,7 +48,9 @@ def test_track_writes_motion_diagnostics_and_summary(reference, tmp_path, capsys
 
 def test_track_quiet_shows_no_progress_bar(reference, tmp_path, capsys):
     assert main(_args(reference, tmp_path / "loud")) == 0
-    assert "frame" in capsys.readouterr().err  # tqdm's "track uniform trial 1/1: ... frame/s"
+    err = capsys.readouterr().err
+    assert "frame" in err  # tqdm's "track uniform trial 1/1: ... frame/s"
+    assert "trial 1/1, refine 1" in err  # the tracked trial's refinement pass says so
     assert main(_args(reference, tmp_path / "quiet", "--quiet")) == 0
     captured = capsys.readouterr()
     assert "frame" not in captured.err and "success_rate=1.00" in captured.out

@@ -370,6 +370,7 @@ class Tracker:
         if not self.settings.weights:
             self.settings.weights = weights_from(config.load("control")["weights"])
         self.camera = camera
+        self.refining = 0  # the refinement pass being searched (0: a trial's first search), for progress
 
     # ----------------------------------------------------------------------------------- reference
     def setup(self, motion: Motion, keypoints: Keypoints2D | None) -> None:
@@ -627,7 +628,7 @@ class Tracker:
                 centres = result.corrections
                 if s.refine_sigma > 0:
                     centres = low_pass(centres, s.refine_sigma)
-                self.sampler = CentredSampler(centres, s.refine_scale)
+                self.sampler, self.refining = CentredSampler(centres, s.refine_scale), p + 1
                 st = TrialState(
                     seed=result.seed,
                     beams=[self.initial_beam()],
@@ -642,7 +643,7 @@ class Tracker:
                     candidate.passes = p + 2
                     result = candidate
         finally:
-            self.sampler = sampler
+            self.sampler, self.refining = sampler, 0
         return result
 
     def _search(

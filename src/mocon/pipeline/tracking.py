@@ -94,7 +94,8 @@ def run_tracking(
         with tqdm(total=total, desc=desc, unit="frame", disable=not progress) as bar:
             bar.update(len(resume.beams) if resume else 1)
 
-            def show(t: int, _total: int, bar: tqdm = bar) -> None:
+            def show(t: int, _total: int, bar: tqdm = bar, desc: str = desc) -> None:
+                bar.set_description(f"{desc}, refine {tracker.refining}" if tracker.refining else desc, False)
                 bar.n = t
                 bar.refresh()
 
