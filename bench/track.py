@@ -74,7 +74,9 @@ def main() -> None:
     runs |= {name: (name, a.n, {}) for name in ["gaussian"] + (["cmaes"] if a.cmaes else [])}
     runs |= {"prior": ("prior", a.n, {}), f"prior_n{a.prior_n}": ("prior", a.prior_n, {})}
     for name, (sampler, n, overrides) in runs.items():
-        st = TrackSettings.from_config(num_samples=n, num_saved=a.k, max_restarts=0, **overrides)
+        # one search is timed (a successful trial's refinement pass, control.yaml refine, is another)
+        st = TrackSettings.from_config(num_samples=n, num_saved=a.k, max_restarts=0, refine_passes=0,
+                                       **overrides)
         tr = Tracker(dyn, sampler_named(sampler), st)
         spf, rpf = results[name] = _time_frames(tr, dyn, ref, a.frames)
         print(f"{name}: {spf:.3f} s/frame, {rpf:.0f} rollouts/frame, N={n}, frames={a.frames}")
