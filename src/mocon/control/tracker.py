@@ -18,7 +18,9 @@ saved there, with fresh samples (at most ``max_restarts`` times); a trial that r
 failed (supplement, "Success rate"). Several trials with different seeds give the success rate. The
 output of a trial is the path of the saved end state with the least accumulated loss (the sum of L_sam
 along its path, as in public SamCon), traced back through the parents, so it is one physically
-simulated motion (not a per-frame argmin, which would jump between branches).
+simulated motion (not a per-frame argmin, which would jump between branches). A trial that tracked the
+whole reference is then searched again around its own low-passed corrections (ours,
+:meth:`Tracker._refined`), and that path is kept only at a lower mean L_sam.
 
 The simulator enters through :class:`Dynamics` and the sampler through
 :class:`mocon.control.samplers.Sampler`; the neural prior is such a sampler, handed in by the caller
@@ -608,7 +610,7 @@ class Tracker:
             restarts=0,
             rng=np.random.default_rng(seed).bit_generator.state,
         )
-        result = self._search(st, progress, checkpoint, self.settings.max_restarts)
+        result = self._search(st, progress, checkpoint, self.settings.max_restarts, self.settings.max_resets)
         return self._refined(result, progress) if result.success else result
 
     def _refined(self, result: TrialResult, progress: Callable[[int, int], None] | None) -> TrialResult:
@@ -637,7 +639,7 @@ class Tracker:
                 )
                 if progress:
                     progress(1, self.num_frames)
-                candidate = self._search(st, progress, None, s.refine_max_restarts)
+                candidate = self._search(st, progress, None, s.refine_max_restarts, max_resets=0)
                 if candidate.success and candidate.mean_loss < result.mean_loss:
                     candidate.restarts += result.restarts
                     candidate.passes = p + 2
@@ -652,9 +654,10 @@ class Tracker:
         progress: Callable[[int, int], None] | None,
         checkpoint: Callable[[TrialState], None] | None,
         max_restarts: int,
+        max_resets: int,
     ) -> TrialResult:
         """Search on from ``st`` to the last frame or out of ``max_restarts`` restarts per stretch between
-        resets (and out of resets); the traced result."""
+        resets and out of ``max_resets`` resets; the traced result."""
         s = self.settings
         rng = np.random.default_rng()
         rng.bit_generator.state = st.rng
@@ -665,7 +668,7 @@ class Tracker:
         while t < self.num_frames:
             nxt = self.step(st.beams[-1], t, rng, first=(t == st.first_searched))
             if nxt is None and st.restarts >= max_restarts * (len(st.resets) + 1):  # out of restarts
-                if len(st.resets) >= s.max_resets:
+                if len(st.resets) >= max_resets:
                     failed = True
                     break
                 st.resets.append(t)
