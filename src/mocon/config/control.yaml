@@ -214,7 +214,8 @@ lookahead:
 #   the run keeps its first path); sigma 0: 44.2 / 48.6.
 # bench/fidelity.py --clips walk run --samplers uniform --trials 2, passes 0 -> 1: walk 2/2 20.3 / 73.3 /
 # 7.48 / 9.9, 0.91 -> 2/2 17.3 / 82.5 / 5.82 / 9.2, 0.81; run 2/2 50.1 / 205.5 / 14.84 / 34.2, 1.00 the
-# same (no pass taken). make demo (`mocon demo --trials 1 --seed S`, the prior, S = 0-3; MPJPE / PA-MPJPE
+# same (no pass taken); walk, 6 trials (seeds 0-5): 6/6 21.8 / 80.3 / 7.31 / 10.8, 0.94 -> 6/6 18.6 / 78.1 /
+# 5.95 / 9.3, 0.82 at 0.39 -> 0.80 s per frame. make demo (`mocon demo --trials 1 --seed S`, the prior, S = 0-3; MPJPE / PA-MPJPE
 # / e_S / e_fz against the truth, skating): 49.34 / 40.22 / 6.40 / 16.12, 0.85 -> 49.57 / 39.80 / 6.02 /
 # 15.54, 0.75 (seeds 0 and 2 refined: 48.46 -> 48.15, 50.78 -> 52.04 mm; 1 and 3 kept their first path).
 # A pass costs about one more search (the walk 13 -> 27 s). The world error of the refined walk is
