@@ -509,3 +509,17 @@ def test_refinement_keeps_the_better_path_and_smooths_the_corrections(dyn):
     assert jump(refined) < 0.5 * jump(first)
     _, kept = trial(refine_passes=1, refine_scale=0.01, refine_sigma=20.0)
     assert kept.passes == 1 and np.array_equal(kept.states, first.states)
+
+
+def test_pure_pd_stays_pure_pd_after_it_tracks(dyn):
+    """The pure-PD baseline (sampler none) that stands a few frames is not refined: a refinement pass
+    would sample corrections about it, and it would no longer be the baseline; it simulates no more than
+    with refinement off."""
+    rollouts = {}
+    for passes in (0, 1):
+        st = TrackSettings.from_config(num_samples=1, num_saved=1, max_restarts=0, refine_passes=passes)
+        dyn.rollouts = 0
+        r = Tracker(dyn, make_sampler("none"), st).track(_standing(dyn, 8)).best
+        rollouts[passes] = dyn.rollouts
+        assert r.success and r.passes == 1 and not r.corrections.any()
+    assert rollouts[1] == rollouts[0] > 0

@@ -100,6 +100,7 @@ class Sampler(ABC):
 
     name: str = "sampler"
     rounds: int = 1  # propose/observe rounds per frame
+    refinable: bool = True  # its trials may be searched again about their corrections (Tracker._refined)
 
     @abstractmethod
     def propose(
@@ -331,6 +332,7 @@ class ZeroSampler(Sampler):
     """
 
     name = "none"
+    refinable = False  # a refinement pass would sample corrections: no longer pure PD
 
     def propose(self, states, reference, n, rng):
         self._last_reference = reference

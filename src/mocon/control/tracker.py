@@ -611,7 +611,7 @@ class Tracker:
             rng=np.random.default_rng(seed).bit_generator.state,
         )
         result = self._search(st, progress, checkpoint, self.settings.max_restarts, self.settings.max_resets)
-        return self._refined(result, progress) if result.success else result
+        return self._refined(result, progress) if result.success and self.sampler.refinable else result
 
     def _refined(self, result: TrialResult, progress: Callable[[int, int], None] | None) -> TrialResult:
         """``result`` improved by ``refine_passes`` more searches (ours), each sampling around the
