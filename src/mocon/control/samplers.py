@@ -161,14 +161,18 @@ class _WidthSampler(Sampler):
     def _noise(self, rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
         """Unit-spread draws (uniform on [-1, 1] or standard normal) of ``shape``."""
 
+    def _centre(self, k: int, reference: ReferenceFrame) -> np.ndarray:
+        """(K, 1, 51) mean of the draws for K start states: zero, or ``rho`` (1 with ``follow``) times the
+        correction that produced each start state."""
+        if self._carry > 0 and reference.previous is not None and len(reference.previous) == k:
+            return self._carry * np.asarray(reference.previous, dtype=np.float64)[:, None, :]
+        return np.zeros((k, 1, NUM_ACTUATED_DOF))
+
     def propose(self, states, reference, n, rng):
         self._last_reference = reference
         k = states.shape[0]
-        mean = np.zeros((k, 1, NUM_ACTUATED_DOF))
-        if self._carry > 0 and reference.previous is not None and len(reference.previous) == k:
-            mean = self._carry * np.asarray(reference.previous, dtype=np.float64)[:, None, :]
-        self._mean = mean
-        x = mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self._innovation
+        self._mean = self._centre(k, reference)
+        x = self._mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self._innovation
         return np.clip(x, self.lower, self.upper)
 
     def redraw(self, state_index, rng):
@@ -201,13 +205,9 @@ class CentredSampler(UniformSampler):
                 f"refine sampler: centres must be (T, {NUM_ACTUATED_DOF}), got {self.centres.shape}"
             )
 
-    def propose(self, states, reference, n, rng):
-        self._last_reference = reference
-        k = states.shape[0]
+    def _centre(self, k, reference):
         centre = self.centres[min(reference.index, len(self.centres) - 1)]
-        self._mean = np.broadcast_to(centre, (k, 1, NUM_ACTUATED_DOF))
-        x = self._mean + self._noise(rng, (k, n, NUM_ACTUATED_DOF)) * self._innovation
-        return np.clip(x, self.lower, self.upper)
+        return np.broadcast_to(centre, (k, 1, NUM_ACTUATED_DOF))
 
 
 class GaussianSampler(_WidthSampler):

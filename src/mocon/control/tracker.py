@@ -604,12 +604,7 @@ class Tracker:
         the frame that failed (:meth:`reset_beam`; each stretch between resets has ``max_restarts``):
         the output then covers the whole reference, with the reset frames in its diagnostics, and the
         trial does not count as a success."""
-        st = resume or TrialState(
-            seed=seed,
-            beams=[self.initial_beam()],
-            restarts=0,
-            rng=np.random.default_rng(seed).bit_generator.state,
-        )
+        st = resume or self._new_trial(seed, seed)
         result = self._search(st, progress, checkpoint, self.settings.max_restarts, self.settings.max_resets)
         return self._refined(result, progress) if result.success and self.sampler.refinable else result
 
@@ -631,12 +626,7 @@ class Tracker:
                 if s.refine_sigma > 0:
                     centres = low_pass(centres, s.refine_sigma)
                 self.sampler, self.refining = CentredSampler(centres, s.refine_scale), p + 1
-                st = TrialState(
-                    seed=result.seed,
-                    beams=[self.initial_beam()],
-                    restarts=0,
-                    rng=np.random.default_rng([result.seed, p + 1]).bit_generator.state,
-                )
+                st = self._new_trial(result.seed, [result.seed, p + 1])
                 if progress:
                     progress(1, self.num_frames)
                 candidate = self._search(st, progress, None, s.refine_max_restarts, max_resets=0)
@@ -647,6 +637,11 @@ class Tracker:
         finally:
             self.sampler, self.refining = sampler, 0
         return result
+
+    def _new_trial(self, seed: int, entropy: int | list[int]) -> TrialState:
+        """A search from the initial beam, its generator seeded by ``entropy``."""
+        rng = np.random.default_rng(entropy).bit_generator.state
+        return TrialState(seed=seed, beams=[self.initial_beam()], restarts=0, rng=rng)
 
     def _search(
         self,
